@@ -1,0 +1,121 @@
+"""Flight envelopes: the airspeed, bank and climb limits a command is clamped to.
+
+Per-aircraft numbers live in ``aircraft/envelopes.toml`` (data, not code); the unicycle
+uses :data:`UNBOUNDED_UNICYCLE` unless a mission gives it limits.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+
+GRAVITY_MPS2 = 9.80665
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Limits for one aircraft type.
+
+    stall_airspeed_mps: 1-g stall true airspeed, m/s (0 for an ideal vehicle).
+    min_airspeed_mps: lowest commanded airspeed, stall plus margin, m/s.
+    max_airspeed_mps: highest commanded airspeed, m/s.
+    max_bank_rad: bank limit that sets the turn-rate limit g tan(phi)/v; None for no limit.
+    max_climb_rate_mps: vertical speed limit, m/s; None for no limit.
+    min_altitude_m, max_altitude_m: altitude command limits above home, m.
+    """
+
+    stall_airspeed_mps: float
+    min_airspeed_mps: float
+    max_airspeed_mps: float
+    max_bank_rad: float | None = None
+    max_climb_rate_mps: float | None = None
+    min_altitude_m: float = -math.inf
+    max_altitude_m: float = math.inf
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.stall_airspeed_mps <= self.min_airspeed_mps < self.max_airspeed_mps):
+            raise ValueError(
+                "envelope needs 0 <= stall_airspeed_mps <= min_airspeed_mps < max_airspeed_mps, got "
+                f"{self.stall_airspeed_mps}, {self.min_airspeed_mps}, {self.max_airspeed_mps}"
+            )
+        if self.max_bank_rad is not None and not (0.0 < self.max_bank_rad < math.pi / 2):
+            raise ValueError(f"max_bank_rad must lie in (0, pi/2), got {self.max_bank_rad}")
+        if self.max_climb_rate_mps is not None and not self.max_climb_rate_mps > 0:
+            raise ValueError(f"max_climb_rate_mps must be positive, got {self.max_climb_rate_mps}")
+        if not self.min_altitude_m < self.max_altitude_m:
+            raise ValueError("min_altitude_m must be below max_altitude_m")
+
+    def max_turn_rate_rps(self, airspeed_mps: float) -> float:
+        """Coordinated-turn limit g tan(phi_max) / v at ``airspeed_mps`` (inf when unbounded)."""
+        if self.max_bank_rad is None:
+            return math.inf
+        return GRAVITY_MPS2 * math.tan(self.max_bank_rad) / max(airspeed_mps, 1e-9)
+
+    def clamp(
+        self,
+        airspeed_mps: float,
+        turn_rate_rps: float,
+        altitude_m: float,
+        fallback: tuple[float, float, float],
+    ) -> "FlownCommand":
+        """Fit a request into the envelope.
+
+        A non-finite component is replaced by the matching ``fallback`` value (the
+        command flown before), and the replacement is flagged; it is never flown.
+        """
+        from aircraft.vehicle import FlownCommand
+
+        non_finite = False
+        values = [airspeed_mps, turn_rate_rps, altitude_m]
+        for k, value in enumerate(values):
+            if not math.isfinite(value):
+                values[k] = fallback[k]
+                non_finite = True
+        v, w, h = values
+        v_flown = min(max(v, self.min_airspeed_mps), self.max_airspeed_mps)
+        w_max = self.max_turn_rate_rps(v_flown)
+        w_flown = min(max(w, -w_max), w_max)
+        h_flown = min(max(h, self.min_altitude_m), self.max_altitude_m)
+        return FlownCommand(
+            airspeed_mps=v_flown,
+            turn_rate_rps=w_flown,
+            altitude_m=h_flown,
+            airspeed_clamped=v_flown != v,
+            turn_rate_clamped=w_flown != w,
+            altitude_clamped=h_flown != h,
+            rejected_non_finite=non_finite,
+        )
+
+
+UNBOUNDED_UNICYCLE = Envelope(stall_airspeed_mps=0.0, min_airspeed_mps=0.0, max_airspeed_mps=1e6)
+
+
+@lru_cache(maxsize=None)
+def _envelope_table() -> dict[str, dict[str, float]]:
+    text = resources.files("aircraft").joinpath("envelopes.toml").read_text(encoding="utf-8")
+    return tomllib.loads(text)
+
+
+def known_aircraft() -> tuple[str, ...]:
+    """Names of the aircraft models with envelope data."""
+    return tuple(sorted(_envelope_table()))
+
+
+def envelope_for(model: str) -> Envelope:
+    """The envelope of a JSBSim model named in ``aircraft/envelopes.toml``."""
+    table = _envelope_table()
+    if model not in table:
+        raise KeyError(f"no envelope data for aircraft {model!r}; known: {', '.join(known_aircraft())}")
+    row = table[model]
+    return Envelope(
+        stall_airspeed_mps=row["stall_airspeed_mps"],
+        min_airspeed_mps=row["min_airspeed_mps"],
+        max_airspeed_mps=row["max_airspeed_mps"],
+        max_bank_rad=math.radians(row["max_bank_deg"]),
+        max_climb_rate_mps=row["max_climb_rate_mps"],
+        min_altitude_m=row.get("min_altitude_m", -math.inf),
+        max_altitude_m=row.get("max_altitude_m", math.inf),
+    )

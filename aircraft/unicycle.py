@@ -1,0 +1,109 @@
+"""The ideal unicycle of the paper, eq. (1): p' = v R e1, R' = R hat(omega).
+
+Used to reproduce the paper exactly and as the reference implementation of the
+vehicle interface. Integration over a step is exact for a constant (v, omega).
+"""
+
+from __future__ import annotations
+
+import math
+
+from aircraft.envelope import UNBOUNDED_UNICYCLE, Envelope
+from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState, steps_for
+from guidance.se2 import wrap_angle
+
+
+def unicycle_displacement(
+    heading_rad: float, airspeed_mps: float, turn_rate_rps: float, duration_s: float
+) -> tuple[float, float]:
+    """Exact (north, east) displacement of eq. (1) over ``duration_s`` at constant (v, omega).
+
+    The path is a circular arc; its chord has length v * 2 sin(omega t / 2) / omega and
+    points along the mid-arc heading, which stays well conditioned as omega -> 0.
+    """
+    half_turn = 0.5 * turn_rate_rps * duration_s
+    if abs(half_turn) < 1e-8:
+        chord_m = airspeed_mps * duration_s * (1.0 - half_turn * half_turn / 6.0)
+    else:
+        chord_m = airspeed_mps * duration_s * math.sin(half_turn) / half_turn
+    mid_heading = heading_rad + half_turn
+    return chord_m * math.cos(mid_heading), chord_m * math.sin(mid_heading)
+
+
+class Unicycle:
+    """Ideal planar vehicle: flies the clamped command exactly, altitude held at the command."""
+
+    def __init__(
+        self,
+        name: str,
+        north_m: float = 0.0,
+        east_m: float = 0.0,
+        heading_rad: float = 0.0,
+        airspeed_mps: float = 1.0,
+        altitude_m: float = 0.0,
+        envelope: Envelope = UNBOUNDED_UNICYCLE,
+        physics_dt_s: float = 0.01,
+    ) -> None:
+        if not physics_dt_s > 0:
+            raise ValueError(f"physics_dt_s must be positive, got {physics_dt_s}")
+        self.name = name
+        self.envelope = envelope
+        self._dt_s = physics_dt_s
+        self._time_s = 0.0
+        self._north_m = north_m
+        self._east_m = east_m
+        self._heading_rad = heading_rad
+        self._wind_ne_mps = (0.0, 0.0)
+        self._flown = envelope.clamp(airspeed_mps, 0.0, altitude_m, fallback=(airspeed_mps, 0.0, altitude_m))
+
+    @property
+    def physics_dt_s(self) -> float:
+        return self._dt_s
+
+    def command(self, request: VehicleCommand) -> FlownCommand:
+        previous = (self._flown.airspeed_mps, self._flown.turn_rate_rps, self._flown.altitude_m)
+        self._flown = self.envelope.clamp(
+            request.airspeed_mps, request.turn_rate_rps, request.altitude_m, fallback=previous
+        )
+        return self._flown
+
+    def set_wind(self, north_mps: float, east_mps: float) -> None:
+        self._wind_ne_mps = (float(north_mps), float(east_mps))
+
+    def advance(self, duration_s: float) -> VehicleState:
+        steps = steps_for(duration_s, self._dt_s)
+        t = steps * self._dt_s
+        v = self._flown.airspeed_mps
+        w = self._flown.turn_rate_rps
+        dn, de = unicycle_displacement(self._heading_rad, v, w, t)
+        self._north_m += dn + self._wind_ne_mps[0] * t
+        self._east_m += de + self._wind_ne_mps[1] * t
+        self._heading_rad = wrap_angle(self._heading_rad + w * t)
+        self._time_s += t
+        return self.state
+
+    @property
+    def state(self) -> VehicleState:
+        v = self._flown.airspeed_mps
+        vn = v * math.cos(self._heading_rad) + self._wind_ne_mps[0]
+        ve = v * math.sin(self._heading_rad) + self._wind_ne_mps[1]
+        return VehicleState(
+            time_s=self._time_s,
+            north_m=self._north_m,
+            east_m=self._east_m,
+            altitude_m=self._flown.altitude_m,
+            heading_rad=wrap_angle(self._heading_rad),
+            airspeed_mps=v,
+            ground_speed_mps=math.hypot(vn, ve),
+            course_rad=math.atan2(ve, vn),
+            turn_rate_rps=self._flown.turn_rate_rps,
+            velocity_north_mps=vn,
+            velocity_east_mps=ve,
+            climb_rate_mps=0.0,
+            bank_rad=math.atan(v * self._flown.turn_rate_rps / 9.80665),
+            angle_of_attack_rad=0.0,
+            flown=self._flown,
+        )
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,132 @@
+"""The vehicle interface every simulated aircraft implements.
+
+A vehicle accepts an (airspeed, turn rate, altitude) command and exposes a planar
+state in SI units, positions in local NED metres about a home point, heading measured
+from north toward east (a positive turn rate is a right turn). The ideal unicycle and
+the JSBSim fixed-wing aircraft both implement :class:`Vehicle`, and one contract test
+(``tests/test_vehicle_contract.py``) runs against each.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+from aircraft.envelope import Envelope
+
+
+@dataclass(frozen=True)
+class VehicleCommand:
+    """What guidance asks a vehicle to fly.
+
+    Values are raw requests: they may be out of the envelope or not finite, and the
+    vehicle clamps them (see :meth:`Envelope.clamp`), never flies them as given.
+
+    airspeed_mps: true airspeed, m/s. turn_rate_rps: air-relative track rate, rad/s,
+    positive to the right. altitude_m: altitude above the home point, m.
+    """
+
+    airspeed_mps: float
+    turn_rate_rps: float
+    altitude_m: float
+
+
+@dataclass(frozen=True)
+class FlownCommand:
+    """The command a vehicle actually flies after envelope clamping."""
+
+    airspeed_mps: float
+    turn_rate_rps: float
+    altitude_m: float
+    airspeed_clamped: bool = False
+    turn_rate_clamped: bool = False
+    altitude_clamped: bool = False
+    rejected_non_finite: bool = False
+
+    @property
+    def clamped(self) -> bool:
+        """True when any part of the request was changed to fit the envelope."""
+        return (
+            self.airspeed_clamped
+            or self.turn_rate_clamped
+            or self.altitude_clamped
+            or self.rejected_non_finite
+        )
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """Planar state of one vehicle at one instant (SI units, local NED about home).
+
+    time_s: simulation time, s. north_m, east_m: position, m. altitude_m: height above
+    home, m. heading_rad: nose heading in (-pi, pi], from north toward east.
+    airspeed_mps: true airspeed, m/s. ground_speed_mps: horizontal ground speed, m/s.
+    course_rad: direction of the ground velocity, rad. turn_rate_rps: air-relative
+    track rate, rad/s (the unicycle's omega). velocity_north_mps, velocity_east_mps:
+    ground velocity, m/s. climb_rate_mps: vertical speed, up positive, m/s. bank_rad:
+    roll angle, right wing down positive. angle_of_attack_rad: rad. flown: the clamped
+    command being flown.
+    """
+
+    time_s: float
+    north_m: float
+    east_m: float
+    altitude_m: float
+    heading_rad: float
+    airspeed_mps: float
+    ground_speed_mps: float
+    course_rad: float
+    turn_rate_rps: float
+    velocity_north_mps: float
+    velocity_east_mps: float
+    climb_rate_mps: float
+    bank_rad: float
+    angle_of_attack_rad: float
+    flown: FlownCommand
+
+    def __post_init__(self) -> None:
+        for name in ("time_s", "north_m", "east_m", "altitude_m", "heading_rad", "airspeed_mps"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"VehicleState.{name} must be finite, got {getattr(self, name)!r}")
+
+
+@runtime_checkable
+class Vehicle(Protocol):
+    """A simulated vehicle: commanded in (airspeed, turn rate, altitude), read as a state."""
+
+    name: str
+    envelope: Envelope
+
+    @property
+    def physics_dt_s(self) -> float:
+        """The integration step, s; :meth:`advance` moves time in whole steps of it."""
+        ...
+
+    @property
+    def state(self) -> VehicleState:
+        """The current state."""
+        ...
+
+    def command(self, request: VehicleCommand) -> FlownCommand:
+        """Take a new command; returns what will be flown after clamping."""
+        ...
+
+    def advance(self, duration_s: float) -> VehicleState:
+        """Integrate for ``duration_s`` (rounded to whole physics steps); returns the new state."""
+        ...
+
+    def set_wind(self, north_mps: float, east_mps: float) -> None:
+        """Set a steady wind (the direction the air moves toward), m/s."""
+        ...
+
+    def close(self) -> None:
+        """Release resources held by the vehicle."""
+        ...
+
+
+def steps_for(duration_s: float, dt_s: float) -> int:
+    """Whole physics steps that cover ``duration_s`` (nearest integer, at least 0)."""
+    if not math.isfinite(duration_s) or duration_s < 0:
+        raise ValueError(f"duration must be a finite non-negative number of seconds, got {duration_s!r}")
+    return max(0, round(duration_s / dt_s))

@@ -1,0 +1,121 @@
+"""SE(2) and SO(2) helpers (paper Sec. II-A), as functions on floats and small arrays.
+
+An element is g = (theta, x, y): heading theta and position p = (x, y), with
+R(theta) e1 = (cos theta, sin theta). In this project x is north, y is east and theta
+is the heading from north toward east, so the paper's formulas hold unchanged. The
+homogeneous matrix of g is [[R, p], [0, 1]]; an algebra element xi = (omega, nu_x, nu_y)
+has hat(xi) = [[hat(omega), nu], [0, 0]].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(angle_rad: float) -> float:
+    """Wrap an angle to (-pi, pi]."""
+    wrapped = math.remainder(angle_rad, TWO_PI)  # in [-pi, pi]
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def rotation(theta_rad: float) -> np.ndarray:
+    """R(theta) in SO(2), the rotation from the body frame to the inertial frame."""
+    c, s = math.cos(theta_rad), math.sin(theta_rad)
+    return np.array([[c, -s], [s, c]])
+
+
+def so2_hat(omega: float) -> np.ndarray:
+    """hat: R -> so(2), omega -> [[0, -omega], [omega, 0]]."""
+    return np.array([[0.0, -omega], [omega, 0.0]])
+
+
+def so2_vee(matrix: np.ndarray) -> float:
+    """vee: so(2) -> R, the inverse of :func:`so2_hat` (reads the (2,1) entry).
+
+    For a rotation R(a), (R - R^T)^vee = 2 sin(a), the quantity in eq. (7).
+    """
+    return float(matrix[1, 0])
+
+
+def se2_hat(xi: np.ndarray) -> np.ndarray:
+    """hat: R^3 -> se(2), (omega, nu_x, nu_y) -> [[hat(omega), nu], [0, 0]] (Sec. II-A)."""
+    omega, nu_x, nu_y = xi
+    return np.array([[0.0, -omega, nu_x], [omega, 0.0, nu_y], [0.0, 0.0, 0.0]])
+
+
+def se2_vee(matrix: np.ndarray) -> np.ndarray:
+    """vee: se(2) -> R^3, the inverse of :func:`se2_hat`."""
+    return np.array([matrix[1, 0], matrix[0, 2], matrix[1, 2]])
+
+
+@dataclass(frozen=True)
+class Pose:
+    """An element of SE(2): heading theta_rad and position (x_m, y_m) = (north, east)."""
+
+    theta_rad: float
+    x_m: float
+    y_m: float
+
+    @property
+    def position(self) -> np.ndarray:
+        """p = (x, y), m."""
+        return np.array([self.x_m, self.y_m])
+
+    def matrix(self) -> np.ndarray:
+        """The homogeneous 3x3 matrix [[R, p], [0, 1]]."""
+        c, s = math.cos(self.theta_rad), math.sin(self.theta_rad)
+        return np.array([[c, -s, self.x_m], [s, c, self.y_m], [0.0, 0.0, 1.0]])
+
+    @staticmethod
+    def from_matrix(matrix: np.ndarray) -> "Pose":
+        """The pose of a homogeneous SE(2) matrix."""
+        return Pose(math.atan2(matrix[1, 0], matrix[0, 0]), float(matrix[0, 2]), float(matrix[1, 2]))
+
+
+IDENTITY = Pose(0.0, 0.0, 0.0)
+
+
+def compose(a: Pose, b: Pose) -> Pose:
+    """The group product a b: (theta_a + theta_b, p_a + R(theta_a) p_b)."""
+    c, s = math.cos(a.theta_rad), math.sin(a.theta_rad)
+    return Pose(
+        wrap_angle(a.theta_rad + b.theta_rad),
+        a.x_m + c * b.x_m - s * b.y_m,
+        a.y_m + s * b.x_m + c * b.y_m,
+    )
+
+
+def inverse(g: Pose) -> Pose:
+    """g^-1 = (-theta, -R(theta)^T p)."""
+    c, s = math.cos(g.theta_rad), math.sin(g.theta_rad)
+    return Pose(wrap_angle(-g.theta_rad), -(c * g.x_m + s * g.y_m), -(-s * g.x_m + c * g.y_m))
+
+
+def relative(g_j: Pose, g_i: Pose) -> Pose:
+    """The relative configuration g_ji = g_j^-1 g_i (Sec. IV-A).
+
+    Its position is p_ji^j = R_j^T (p_i - p_j), vehicle i seen in j's body frame, and
+    its angle is theta_i - theta_j.
+    """
+    c, s = math.cos(g_j.theta_rad), math.sin(g_j.theta_rad)
+    dx, dy = g_i.x_m - g_j.x_m, g_i.y_m - g_j.y_m
+    return Pose(wrap_angle(g_i.theta_rad - g_j.theta_rad), c * dx + s * dy, -s * dx + c * dy)
+
+
+def adjoint_matrix(g: Pose) -> np.ndarray:
+    """The 3x3 matrix of Ad_g on xi = (omega, nu_x, nu_y): (Ad_g xi)^ = g hat(xi) g^-1.
+
+    Ad_g = [[1, 0], [J p, R]] with J = [[0, 1], [-1, 0]] acting on p = (x, y).
+    """
+    c, s = math.cos(g.theta_rad), math.sin(g.theta_rad)
+    return np.array([[1.0, 0.0, 0.0], [g.y_m, c, -s], [-g.x_m, s, c]])
+
+
+def adjoint(g: Pose, xi: np.ndarray) -> np.ndarray:
+    """Ad_g xi for a body velocity xi = (omega, nu_x, nu_y) (Sec. II-A)."""
+    return adjoint_matrix(g) @ np.asarray(xi, dtype=float)
