@@ -1,0 +1,38 @@
+"""The MAVLink 2 common dialect, imported one way for the whole project.
+
+pymavlink picks MAVLink 1 or 2 from the MAVLINK20 environment variable at import
+time; importing the v20 dialect module directly makes that choice explicit.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+#: type_mask using vx, vy, vz and yaw_rate (ignore position, acceleration, yaw).
+MASK_VELOCITY_YAW_RATE = 0x05C7
+#: type_mask using z (altitude), vx, vy and yaw_rate (vz ignored).
+MASK_VELOCITY_YAW_RATE_ALTITUDE = 0x05C3
+ACCEPTED_FRAMES = (mavlink.MAV_FRAME_BODY_OFFSET_NED, mavlink.MAV_FRAME_BODY_NED)
+ACCEPTED_MASKS = (MASK_VELOCITY_YAW_RATE, MASK_VELOCITY_YAW_RATE_ALTITUDE)
+AUTOPILOT_COMPONENT = mavlink.MAV_COMP_ID_AUTOPILOT1
+
+
+class _NullFile:
+    def write(self, data: bytes) -> None:  # pymavlink wants a file; we take the bytes from pack()
+        pass
+
+
+def encoder(system_id: int, component_id: int = AUTOPILOT_COMPONENT) -> mavlink.MAVLink:
+    """A MAVLink 2 encoder/parser for one system (own sequence numbers)."""
+    mav = mavlink.MAVLink(_NullFile(), srcSystem=system_id, srcComponent=component_id)
+    mav.robust_parsing = True
+    return mav
+
+
+def system_id_of(vehicle_index: int) -> int:
+    """MAVLink system id of vehicle ``vehicle_index`` (0 = formation root)."""
+    return vehicle_index + 1
