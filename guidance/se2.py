@@ -119,3 +119,20 @@ def adjoint_matrix(g: Pose) -> np.ndarray:
 def adjoint(g: Pose, xi: np.ndarray) -> np.ndarray:
     """Ad_g xi for a body velocity xi = (omega, nu_x, nu_y) (Sec. II-A)."""
     return adjoint_matrix(g) @ np.asarray(xi, dtype=float)
+
+
+def unicycle_displacement(
+    heading_rad: float, airspeed_mps: float, turn_rate_rps: float, duration_s: float
+) -> tuple[float, float]:
+    """Exact (x, y) displacement of the unicycle, eq. (1), over ``duration_s`` at constant (v, omega).
+
+    The path is a circular arc; its chord has length v * 2 sin(omega t / 2) / omega and
+    points along the mid-arc heading, which stays well conditioned as omega -> 0.
+    """
+    half_turn = 0.5 * turn_rate_rps * duration_s
+    if abs(half_turn) < 1e-8:
+        chord_m = airspeed_mps * duration_s * (1.0 - half_turn * half_turn / 6.0)
+    else:
+        chord_m = airspeed_mps * duration_s * math.sin(half_turn) / half_turn
+    mid_heading = heading_rad + half_turn
+    return chord_m * math.cos(mid_heading), chord_m * math.sin(mid_heading)

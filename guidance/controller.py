@@ -1,0 +1,109 @@
+"""The guidance loop's logic without I/O: one agent per follower, plus the root's profile.
+
+Each agent sees only its own and its parent's :class:`Motion` (Theorem 2 is fully
+distributed). The only state is each agent's last intermediate heading, which the
+tracker holds if ||u|| ever reaches zero (remark after Theorem 1), and the pose of a
+virtual root, which no aircraft flies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+from guidance.formation import Motion, follower_command, follower_target
+from guidance.profile import LeaderProfile
+from guidance.se2 import Pose, unicycle_displacement, wrap_angle
+from guidance.tracker import Target, TrackerGains, TrackerOutput
+from guidance.tree import FormationTree
+
+
+@dataclass(frozen=True)
+class FormationSpec:
+    """What guidance needs to fly a formation.
+
+    tree: members and offsets. profile: the root's (v0, omega0) over time. gains: k1, k2
+    and saturations. altitudes_m: altitude command per vehicle, m above home (missing: 0).
+    """
+
+    tree: FormationTree
+    profile: LeaderProfile
+    gains: TrackerGains
+    altitudes_m: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class GuidanceCommand:
+    """A command for one vehicle: airspeed_mps, turn_rate_rps, altitude_m, and the tracker
+    output behind it (None for the root, which flies its profile)."""
+
+    airspeed_mps: float
+    turn_rate_rps: float
+    altitude_m: float
+    tracker: TrackerOutput | None = None
+    target: Target | None = None
+
+
+class VirtualLeader:
+    """A root flown by no aircraft: the unicycle (1) driven by the profile, integrated exactly
+    over each step with the profile's values at the step's start."""
+
+    def __init__(self, profile: LeaderProfile, start: Pose) -> None:
+        self.profile = profile
+        self.time_s = 0.0
+        self.pose = start
+
+    def motion(self) -> Motion:
+        """The leader's current motion, with its exact accelerations from the profile."""
+        s = self.profile.sample(self.time_s)
+        return Motion(
+            self.pose.theta_rad,
+            self.pose.x_m,
+            self.pose.y_m,
+            s.speed_mps,
+            s.turn_rate_rps,
+            s.acceleration_mps2,
+            s.turn_acceleration_rps2,
+        )
+
+    def advance_to(self, time_s: float) -> None:
+        """Move the leader to ``time_s`` (one zero-order-hold step)."""
+        dt = time_s - self.time_s
+        if dt < 0:
+            raise ValueError(f"a virtual leader cannot go back in time ({self.time_s} -> {time_s})")
+        s = self.profile.sample(self.time_s)
+        dn, de = unicycle_displacement(self.pose.theta_rad, s.speed_mps, s.turn_rate_rps, dt)
+        self.pose = Pose(wrap_angle(self.pose.theta_rad + s.turn_rate_rps * dt), self.pose.x_m + dn, self.pose.y_m + de)
+        self.time_s = time_s
+
+
+class FormationController:
+    """Commands for every flown vehicle from the motions guidance can see."""
+
+    def __init__(self, spec: FormationSpec) -> None:
+        self.spec = spec
+        self._held: dict[str, float] = {}
+
+    def root_command(self, time_s: float) -> GuidanceCommand:
+        """The root flies its profile."""
+        s = self.spec.profile.sample(time_s)
+        root = self.spec.tree.root.name
+        return GuidanceCommand(s.speed_mps, s.turn_rate_rps, self.spec.altitudes_m.get(root, 0.0))
+
+    def follower(self, name: str, own: Motion, parent: Motion) -> GuidanceCommand:
+        """The agent of follower ``name``: Theorem 2 from its own and its parent's motion."""
+        member = self.spec.tree.member(name)
+        out = follower_command(own, parent, member.offset, self.spec.gains, self._held.get(name))  # type: ignore[arg-type]
+        self._held[name] = out.intermediate_heading_rad
+        target, _ = follower_target(parent, member.offset)  # type: ignore[arg-type]
+        return GuidanceCommand(out.airspeed_mps, out.turn_rate_rps, self.spec.altitudes_m.get(name, 0.0), out, target)
+
+    def commands(self, time_s: float, motions: Mapping[str, Motion]) -> dict[str, GuidanceCommand]:
+        """Commands for the root (its profile) and every follower whose parent's motion is known."""
+        tree = self.spec.tree
+        result = {tree.root.name: self.root_command(time_s)}
+        for m in tree.followers:
+            if m.name in motions and m.parent in motions:
+                result[m.name] = self.follower(m.name, motions[m.name], motions[m.parent])  # type: ignore[index]
+        return result
+
