@@ -1,0 +1,147 @@
+"""A minimal lockstep client of the bridge (docs/mavlink.md), driven by a script.
+
+It is the client side of the contract with no guidance in it: on every tick (the
+bridge's ``TIMESYNC(tc1=0, ts1=t)``) it asks its script what to send, sends that, then
+answers ``TIMESYNC(tc1=ts1=t)``. Tests and benchmarks use it to drive a bridge.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from sitl.mav import mavlink
+from sitl.telemetry import pack
+from sitl.udp import MAX_DATAGRAM_BYTES, batch_packets
+
+CLIENT_SYSTEM_ID = 255
+CLIENT_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
+_END_QUIET_S = 0.2
+
+
+@dataclass
+class ClientView:
+    """What the client has seen so far; handed to the script at each tick.
+
+    latest: (system id, message type) -> the newest message. tick: ticks seen so far.
+    """
+
+    latest: dict[tuple[int, str], mavlink.MAVLink_message] = field(default_factory=dict)
+    tick: int = 0
+
+
+#: A script: (tick time in s, view) -> what to send before the answer. MAVLink messages
+#: go in one datagram with the answer; ``bytes`` items are sent as raw datagrams first.
+Script = Callable[[float, ClientView], Sequence["mavlink.MAVLink_message | bytes"]]
+
+
+def no_setpoints(time_s: float, view: ClientView) -> list:
+    return []
+
+
+class ScriptedClient:
+    """Talks to a bridge on ``host:port`` until it has said ``mission end`` or goes quiet.
+
+    answer(tick) decides whether a tick is answered (False: stay silent after the
+    script's messages, to test the bridge's lockstep timeout). keep: record every
+    message received in :attr:`messages` (tests); False keeps only the latest ones.
+    """
+
+    def __init__(
+        self,
+        port: int,
+        script: Script = no_setpoints,
+        answer: Callable[[int], bool] = lambda tick: True,
+        host: str = "127.0.0.1",
+        idle_timeout_s: float = 5.0,
+        keep: bool = True,
+    ) -> None:
+        self._bridge = (host, port)
+        self._script = script
+        self._answer = answer
+        self._keep = keep
+        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self._socket.bind((host, 0))
+        self._socket.settimeout(idle_timeout_s)
+        self._mav = mavlink.MAVLink(None, srcSystem=CLIENT_SYSTEM_ID, srcComponent=CLIENT_COMPONENT_ID)
+        self._parser = mavlink.MAVLink(None)
+        self._parser.robust_parsing = True
+        self.view = ClientView()
+        self.messages: list[mavlink.MAVLink_message] = []
+        self.ticks_answered = 0
+        self.ended = False
+        self._thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+
+    def encode(self, message: mavlink.MAVLink_message) -> bytes:
+        return pack(self._mav, message)
+
+    def send(self, items: Sequence["mavlink.MAVLink_message | bytes"]) -> None:
+        """Raw ``bytes`` first, one datagram each, then the messages batched."""
+        packets = []
+        for item in items:
+            if isinstance(item, (bytes, bytearray)):
+                self._socket.sendto(bytes(item), self._bridge)
+            else:
+                packets.append(self.encode(item))
+        for datagram in batch_packets(packets, MAX_DATAGRAM_BYTES):
+            self._socket.sendto(datagram, self._bridge)
+
+    def run(self) -> None:
+        """Serve the bridge until ``mission end`` (or no datagram for idle_timeout_s)."""
+        try:
+            self.send([mavlink.MAVLink_heartbeat_message(
+                mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+            )])
+            while True:
+                try:
+                    data = self._socket.recv(65535)
+                except socket.timeout:
+                    return
+                for message in self._parser.parse_buffer(data) or ():
+                    self._on_message(message)
+        except BaseException as error:  # surfaced by join()
+            self.error = error
+        finally:
+            self._socket.close()
+
+    def _on_message(self, message: mavlink.MAVLink_message) -> None:
+        kind = message.get_type()
+        if self._keep:
+            self.messages.append(message)
+        self.view.latest[(message.get_srcSystem(), kind)] = message
+        if kind == "TIMESYNC" and message.tc1 == 0 and message.get_srcSystem() == 1:
+            tick = self.view.tick
+            self.view.tick += 1
+            items = list(self._script(message.ts1 * 1e-9, self.view))
+            if self._answer(tick):
+                items.append(mavlink.MAVLink_timesync_message(message.ts1, message.ts1))
+                self.ticks_answered += 1
+            self.send(items)
+        elif kind == "STATUSTEXT" and message.text == "mission end" and not self.ended:
+            # The last burst may span datagrams: read until it has all arrived.
+            self.ended = True
+            self._socket.settimeout(_END_QUIET_S)
+
+    def start(self) -> "ScriptedClient":
+        self._thread = threading.Thread(target=self.run, name="scripted-client", daemon=True)
+        self._thread.start()
+        return self
+
+    def join(self, timeout_s: float = 30.0) -> None:
+        assert self._thread is not None
+        self._thread.join(timeout_s)
+        if self._thread.is_alive():
+            raise TimeoutError("scripted client still running")
+        if self.error is not None:
+            raise self.error
+
+    def of(self, kind: str, system_id: int | None = None) -> list[mavlink.MAVLink_message]:
+        """Recorded messages of one type (from one system)."""
+        return [
+            m for m in self.messages
+            if m.get_type() == kind and (system_id is None or m.get_srcSystem() == system_id)
+        ]

@@ -1,0 +1,137 @@
+"""The bridge's UDP endpoint: one socket, the peers it has heard, and fixed outputs.
+
+Like pymavlink's ``udpin``, telemetry goes to every peer that has sent a datagram
+(until it has been silent for :data:`PEER_SILENCE_S`), plus every configured output.
+Packets are batched into datagrams, since one ``sendto`` per packet is what costs.
+"""
+
+from __future__ import annotations
+
+import logging
+import select
+import socket
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+#: Largest datagram the bridge sends, bytes (below the common 1500-byte MTU with headers).
+MAX_DATAGRAM_BYTES = 1400
+#: A peer silent for this long (wall seconds) no longer receives telemetry.
+PEER_SILENCE_S = 10.0
+_RECV_BYTES = 65535
+_SOCKET_BUFFER_BYTES = 1 << 20
+
+Address = tuple[str, int]
+
+
+def batch_packets(packets: Iterable[bytes], limit_bytes: int = MAX_DATAGRAM_BYTES) -> list[bytes]:
+    """Join whole packets into as few datagrams of at most ``limit_bytes`` as possible, in order."""
+    datagrams: list[bytes] = []
+    parts: list[bytes] = []
+    size = 0
+    for packet in packets:
+        if parts and size + len(packet) > limit_bytes:
+            datagrams.append(b"".join(parts))
+            parts = []
+            size = 0
+        parts.append(packet)
+        size += len(packet)
+    if parts:
+        datagrams.append(b"".join(parts))
+    return datagrams
+
+
+@dataclass
+class Peer:
+    """A remote address that has sent us datagrams, with per-peer receive state."""
+
+    address: Address
+    state: Any
+    last_heard_s: float
+    datagrams: int = 0  # received so far; 1 means this is its first
+
+
+class UdpLink:
+    """A non-blocking UDP socket bound to ``host:port`` (port 0 picks a free one)."""
+
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        outputs: Sequence[Address] = (),
+        peer_state: Callable[[], Any] = lambda: None,
+    ) -> None:
+        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            for option in (socket.SO_RCVBUF, socket.SO_SNDBUF):
+                self._socket.setsockopt(socket.SOL_SOCKET, option, _SOCKET_BUFFER_BYTES)
+            self._socket.bind((host, port))
+        except OSError:
+            self._socket.close()
+            raise
+        self._socket.setblocking(False)
+        self.port: int = self._socket.getsockname()[1]
+        # Resolve once: sendto with a host name would resolve it on every call.
+        self._outputs = [(socket.gethostbyname(h), int(p)) for h, p in outputs]
+        self._peer_state = peer_state
+        self._peers: dict[Address, Peer] = {}
+        self.datagrams_sent = 0
+        self.send_errors = 0
+
+    @property
+    def peers(self) -> list[Peer]:
+        return list(self._peers.values())
+
+    def receive(self, timeout_s: float) -> tuple[bytes, Peer] | None:
+        """One datagram and its peer, waiting up to ``timeout_s`` wall seconds; None if none came."""
+        deadline_s = time.monotonic() + timeout_s
+        while True:
+            try:
+                data, address = self._socket.recvfrom(_RECV_BYTES)
+            except BlockingIOError:
+                remaining_s = deadline_s - time.monotonic()
+                if remaining_s <= 0:
+                    return None
+                readable, _, _ = select.select([self._socket], [], [], remaining_s)
+                if not readable:
+                    return None
+                continue
+            except ConnectionRefusedError:
+                # An earlier sendto to a closed port came back as ICMP; not a datagram.
+                continue
+            now_s = time.monotonic()
+            peer = self._peers.get(address)
+            if peer is None:
+                peer = Peer(address, self._peer_state(), now_s)
+                self._peers[address] = peer
+                log.debug("new peer %s:%d", *address)
+            peer.last_heard_s = now_s
+            peer.datagrams += 1
+            return data, peer
+
+    def destinations(self) -> list[Address]:
+        """Outputs and live peers, each once; forgets peers silent for too long."""
+        now_s = time.monotonic()
+        for address in [a for a, p in self._peers.items() if now_s - p.last_heard_s > PEER_SILENCE_S]:
+            log.debug("dropping silent peer %s:%d", *address)
+            del self._peers[address]
+        found = list(self._outputs)
+        found.extend(a for a in self._peers if a not in self._outputs)
+        return found
+
+    def send(self, datagrams: Sequence[bytes], to: Sequence[Address] | None = None) -> None:
+        """Send ``datagrams`` to ``to`` (default: every output and live peer)."""
+        for address in self.destinations() if to is None else to:
+            for datagram in datagrams:
+                try:
+                    self._socket.sendto(datagram, address)
+                    self.datagrams_sent += 1
+                except OSError as error:  # nobody listening, or a full buffer: drop, as UDP would
+                    self.send_errors += 1
+                    log.debug("sendto %s:%d failed: %s", address[0], address[1], error)
+
+    def close(self) -> None:
+        self._socket.close()
