@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState
+from sitl.framing import decode_datagram, framer
 from sitl.failsafe import FailsafeMonitor, loiter_command
 from sitl.housekeeping import HOUSEKEEPING_TYPES, Housekeeping, vehicle_parameters
 from sitl.mav import encoder, mavlink, system_id_of
@@ -49,6 +50,7 @@ _POLL_S = 0.1
 #: Datagrams handled at most per tick when real time is running late.
 _LATE_DRAIN_LIMIT = 1000
 _PARSER_SYSTEM_ID = 255
+_TIMESYNC = framer("TIMESYNC")
 
 
 @dataclass(frozen=True)
@@ -376,17 +378,19 @@ class Bridge:
                 system.pending.clear()
         if timesync:
             # Last of the burst: a client answers once it has the whole tick.
-            packets.append(self._packed(self._systems[0], mavlink.MAVLink_timesync_message(0, self._tick_ns)))
+            first = self._systems[0]
+            packets.append(self._record(first, "TIMESYNC", _TIMESYNC.frame(first.mav, 0, self._tick_ns)))
         self._last_burst = batch_packets(packets)
         self._link.send(self._last_burst)
 
     def _packed(self, system: _System, message: mavlink.MAVLink_message) -> bytes:
-        """Pack a message that is not a telemetry stream: count it and log it."""
+        """Pack a message that is not a telemetry stream, count it and log it."""
+        return self._record(system, message.get_type(), pack(system.mav, message))
+
+    def _record(self, system: _System, kind: str, packet: bytes) -> bytes:
         by_type = self.counters.telemetry_sent_by_type
-        kind = message.get_type()
         by_type[kind] = by_type.get(kind, 0) + 1
         self.counters.telemetry_sent += 1
-        packet = pack(system.mav, message)
         if system.tlog is not None:
             system.tlog.write(self._stamp_us, packet)
         return packet
@@ -463,13 +467,15 @@ class Bridge:
             # A peer that just spoke missed this tick's burst (and its TIMESYNC): send it now,
             # so a client may start after the bridge, or join a run.
             self._link.send(self._last_burst, to=[peer.address])
-        parser = peer.state
-        messages = parser.parse_buffer(data) or ()
-        if parser.buf_len() > 0:
-            # UDP carries whole packets: a partial one left over is garbage, and a fresh
-            # parser keeps it from swallowing the start of the next datagram.
-            self.counters.rejected[GARBAGE] += 1
-            peer.state = self._new_parser()
+        messages = decode_datagram(data)
+        if messages is None:  # not plain scalar MAVLink 2 frames: pymavlink's robust parser
+            parser = peer.state
+            messages = parser.parse_buffer(data) or ()
+            if parser.buf_len() > 0:
+                # UDP carries whole packets: a partial one left over is garbage, and a fresh
+                # parser keeps it from swallowing the start of the next datagram.
+                self.counters.rejected[GARBAGE] += 1
+                peer.state = self._new_parser()
         answered = False
         for message in messages:
             kind = message.get_type()

@@ -11,10 +11,15 @@ import socket
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
+from sitl.framing import decode_datagram
 from sitl.mav import mavlink
 from sitl.telemetry import pack
 from sitl.udp import MAX_DATAGRAM_BYTES, batch_packets
+
+if TYPE_CHECKING:
+    from sitl.bridge import BridgeConfig, BridgeResult
 
 CLIENT_SYSTEM_ID = 255
 CLIENT_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
@@ -101,7 +106,10 @@ class ScriptedClient:
                     data = self._socket.recv(65535)
                 except socket.timeout:
                     return
-                for message in self._parser.parse_buffer(data) or ():
+                messages = decode_datagram(data)
+                if messages is None:
+                    messages = self._parser.parse_buffer(data) or ()
+                for message in messages:
                     self._on_message(message)
         except BaseException as error:  # surfaced by join()
             self.error = error
@@ -145,3 +153,23 @@ class ScriptedClient:
             m for m in self.messages
             if m.get_type() == kind and (system_id is None or m.get_srcSystem() == system_id)
         ]
+
+
+def fly_scripted(
+    vehicles: Sequence,
+    config: "BridgeConfig",
+    script: Script = no_setpoints,
+    answer: Callable[[int], bool] = lambda tick: True,
+    observers: Sequence = (),
+) -> tuple["BridgeResult", ScriptedClient]:
+    """Run a bridge over ``vehicles`` against a scripted client in a thread; both finish."""
+    from sitl.bridge import Bridge
+
+    bridge = Bridge(vehicles, config, observers)
+    client = ScriptedClient(bridge.port, script, answer).start()
+    try:
+        result = bridge.run()
+    finally:
+        bridge.close()
+    client.join()
+    return result, client

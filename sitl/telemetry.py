@@ -2,7 +2,8 @@
 
 Rates are whole numbers of guidance ticks (a message at rate r is sent every
 round(guidance_hz / r) ticks, starting at tick 0). Every message is packed once per
-tick; the same bytes go to all peers and to the tlog.
+tick (by :mod:`sitl.framing` for the scalar ones); the same bytes go to all peers and
+to the tlog.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import math
 from collections.abc import Mapping
 
 from aircraft.vehicle import VehicleState
+from sitl.framing import framer
 from sitl.geodesy import degrees_e7, ned_to_geodetic
 from sitl.mav import MASK_VELOCITY_YAW_RATE_ALTITUDE, mavlink
 
@@ -47,7 +49,17 @@ SENSORS = (
 )
 GPS_SATELLITES = 10
 GPS_DOP_CENTI = 100  # HDOP/VDOP 1.0
-GRAVITY_MPS2 = 9.80665
+_INT32_MIN, _INT32_MAX = -(1 << 31), (1 << 31) - 1
+
+_HEARTBEAT = framer("HEARTBEAT")
+_SYS_STATUS = framer("SYS_STATUS")
+_SYSTEM_TIME = framer("SYSTEM_TIME")
+_GLOBAL_POSITION_INT = framer("GLOBAL_POSITION_INT")
+_GPS_RAW_INT = framer("GPS_RAW_INT")
+_LOCAL_POSITION_NED = framer("LOCAL_POSITION_NED")
+_ATTITUDE = framer("ATTITUDE")
+_VFR_HUD = framer("VFR_HUD")
+_POSITION_TARGET_LOCAL_NED = framer("POSITION_TARGET_LOCAL_NED")
 
 
 def pack(mav: mavlink.MAVLink, message: mavlink.MAVLink_message) -> bytes:
@@ -138,76 +150,68 @@ class TelemetryEncoder:
         global_position: tuple[int, int, int] | None = None
         for name in names:
             if name == "LOCAL_POSITION_NED":
-                message = mavlink.MAVLink_local_position_ned_message(
-                    time_boot_ms,
-                    state.north_m,
-                    state.east_m,
+                packet = _LOCAL_POSITION_NED.frame(
+                    mav, time_boot_ms, state.north_m, state.east_m,
                     0.0 - state.altitude_m,  # 0.0 - x: no negative zeros on the wire
-                    state.velocity_north_mps,
-                    state.velocity_east_mps,
-                    0.0 - state.climb_rate_mps,
+                    state.velocity_north_mps, state.velocity_east_mps, 0.0 - state.climb_rate_mps,
                 )
             elif name == "ATTITUDE":
-                message = mavlink.MAVLink_attitude_message(
-                    time_boot_ms, state.bank_rad, pitch_estimate_rad(state), state.heading_rad, 0.0, 0.0,
+                packet = _ATTITUDE.frame(
+                    mav, time_boot_ms, state.bank_rad, pitch_estimate_rad(state), state.heading_rad, 0.0, 0.0,
                     state.turn_rate_rps,
                 )
             elif name == "VFR_HUD":
-                message = mavlink.MAVLink_vfr_hud_message(
-                    state.airspeed_mps,
-                    state.ground_speed_mps,
-                    _centidegrees(state.heading_rad) // 100,
-                    0,
-                    self.home_alt_m + state.altitude_m,
-                    state.climb_rate_mps,
+                packet = _VFR_HUD.frame(
+                    mav, state.airspeed_mps, state.ground_speed_mps, _centidegrees(state.heading_rad) // 100, 0,
+                    self.home_alt_m + state.altitude_m, state.climb_rate_mps,
                 )
             elif name == "POSITION_TARGET_LOCAL_NED":
                 flown = state.flown
-                message = mavlink.MAVLink_position_target_local_ned_message(
-                    time_boot_ms, mavlink.MAV_FRAME_BODY_OFFSET_NED, MASK_VELOCITY_YAW_RATE_ALTITUDE,
+                packet = _POSITION_TARGET_LOCAL_NED.frame(
+                    mav, time_boot_ms, mavlink.MAV_FRAME_BODY_OFFSET_NED, MASK_VELOCITY_YAW_RATE_ALTITUDE,
                     0.0, 0.0, 0.0 - flown.altitude_m, flown.airspeed_mps, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                     flown.turn_rate_rps,
                 )
             elif name == "GLOBAL_POSITION_INT" or name == "GPS_RAW_INT":
                 if global_position is None:
-                    lat_deg, lon_deg = ned_to_geodetic(state.north_m, state.east_m, self.home_lat_deg, self.home_lon_deg)
-                    global_position = (
-                        _int(lat_deg * 1e7, -900_000_000, 900_000_000),
-                        _int(((lon_deg + 180.0) % 360.0 - 180.0) * 1e7, -1_800_000_000, 1_800_000_000),
-                        _int((self.home_alt_m + state.altitude_m) * 1000.0, -(1 << 31), (1 << 31) - 1),
-                    )
+                    global_position = self._global_position(state)
                 lat_e7, lon_e7, alt_mm = global_position
                 if name == "GLOBAL_POSITION_INT":
-                    message = mavlink.MAVLink_global_position_int_message(
-                        time_boot_ms, lat_e7, lon_e7, alt_mm,
-                        _int(state.altitude_m * 1000.0, -(1 << 31), (1 << 31) - 1),
+                    packet = _GLOBAL_POSITION_INT.frame(
+                        mav, time_boot_ms, lat_e7, lon_e7, alt_mm,
+                        _int(state.altitude_m * 1000.0, _INT32_MIN, _INT32_MAX),
                         _int(state.velocity_north_mps * 100.0, -32768, 32767),
                         _int(state.velocity_east_mps * 100.0, -32768, 32767),
                         _int(-state.climb_rate_mps * 100.0, -32768, 32767),
                         _centidegrees(state.heading_rad),
                     )
                 else:
-                    message = mavlink.MAVLink_gps_raw_int_message(
-                        time_boot_ms * 1000, mavlink.GPS_FIX_TYPE_3D_FIX, lat_e7, lon_e7, alt_mm,
+                    packet = _GPS_RAW_INT.frame(
+                        mav, time_boot_ms * 1000, mavlink.GPS_FIX_TYPE_3D_FIX, lat_e7, lon_e7, alt_mm,
                         GPS_DOP_CENTI, GPS_DOP_CENTI, _int(state.ground_speed_mps * 100.0, 0, 65534),
-                        _centidegrees(state.course_rad), GPS_SATELLITES,
+                        _centidegrees(state.course_rad), GPS_SATELLITES, 0, 0, 0, 0, 0, 0,
                     )
             elif name == "HEARTBEAT":
-                message = heartbeat(failsafe)
+                packet = _HEARTBEAT.frame(mav, *heartbeat_fields(failsafe))
             elif name == "SYS_STATUS":
-                message = mavlink.MAVLink_sys_status_message(
-                    SENSORS, SENSORS, SENSORS, 0, 0xFFFF, -1, -1, 0, 0, 0, 0, 0, 0
-                )
+                packet = _SYS_STATUS.frame(mav, SENSORS, SENSORS, SENSORS, 0, 0xFFFF, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0, 0)
             elif name == "SYSTEM_TIME":
-                message = mavlink.MAVLink_system_time_message(
-                    self.start_unix_us + int(round(time_s * 1e6)), time_boot_ms
-                )
+                packet = _SYSTEM_TIME.frame(mav, self.start_unix_us + int(round(time_s * 1e6)), time_boot_ms)
             elif name == "HOME_POSITION":
-                message = self.home_position(time_s)
+                packet = pack(mav, self.home_position(time_s))
             else:
                 raise ValueError(f"no telemetry stream named {name!r}")
-            out.append(pack(mav, message))
+            out.append(packet)
         return out
+
+    def _global_position(self, state: VehicleState) -> tuple[int, int, int]:
+        """(lat 1e7 deg, lon 1e7 deg, altitude AMSL mm), shared by GLOBAL_POSITION_INT and GPS_RAW_INT."""
+        lat_deg, lon_deg = ned_to_geodetic(state.north_m, state.east_m, self.home_lat_deg, self.home_lon_deg)
+        return (
+            _int(lat_deg * 1e7, -900_000_000, 900_000_000),
+            _int(((lon_deg + 180.0) % 360.0 - 180.0) * 1e7, -1_800_000_000, 1_800_000_000),
+            _int((self.home_alt_m + state.altitude_m) * 1000.0, _INT32_MIN, _INT32_MAX),
+        )
 
     def home_position(self, time_s: float) -> mavlink.MAVLink_message:
         return mavlink.MAVLink_home_position_message(
@@ -216,11 +220,10 @@ class TelemetryEncoder:
         )
 
 
-def heartbeat(failsafe: bool) -> mavlink.MAVLink_message:
+def heartbeat_fields(failsafe: bool) -> tuple[int, ...]:
+    """HEARTBEAT fields: a guided, armed fixed-wing; CRITICAL while in failsafe."""
     status = mavlink.MAV_STATE_CRITICAL if failsafe else mavlink.MAV_STATE_ACTIVE
-    return mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, BASE_MODE, 0, status, 3
-    )
+    return (mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, BASE_MODE, 0, status, 3)
 
 
 def pitch_estimate_rad(state: VehicleState) -> float:

@@ -1,0 +1,128 @@
+"""Lockstep throughput of the SITL bridge: 3 ideal unicycles against a minimal client.
+
+The client runs in its own process (as the guidance does), answers every tick with
+three setpoints and the TIMESYNC, and parses all telemetry. Prints one JSON object:
+ticks per wall second, the real-time factor, and the bridge's cost per tick beside the
+cost of stepping the same vehicles bare.
+
+    PYTHONPATH=. python benchmarks/bridge_throughput.py [--sim-s 300] [--no-record]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from aircraft.envelope import envelope_for
+from aircraft.unicycle import Unicycle
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.mav import MASK_VELOCITY_YAW_RATE, mavlink
+from sitl.scripted_client import ClientView, ScriptedClient
+
+N_VEHICLES = 3
+GUIDANCE_HZ = 20.0
+PHYSICS_DT_S = 1.0 / 120.0
+
+
+def vehicles() -> list[Unicycle]:
+    return [
+        Unicycle(f"uav{i}", north_m=-50.0 * i, east_m=30.0 * i, airspeed_mps=40.0, altitude_m=300.0,
+                 envelope=envelope_for("c172p"), physics_dt_s=PHYSICS_DT_S)
+        for i in range(N_VEHICLES)
+    ]
+
+
+def setpoints(time_s: float, view: ClientView) -> list[mavlink.MAVLink_message]:
+    return [
+        mavlink.MAVLink_set_position_target_local_ned_message(
+            int(time_s * 1000), system_id, 1, mavlink.MAV_FRAME_BODY_OFFSET_NED, MASK_VELOCITY_YAW_RATE,
+            0.0, 0.0, 0.0, 42.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.05 * system_id,
+        )
+        for system_id in range(1, N_VEHICLES + 1)
+    ]
+
+
+class TickClock:
+    """Observer noting the wall time of each tick, so the client's start-up can be left out."""
+
+    def __init__(self) -> None:
+        self.wall_s: list[float] = []
+        self.cpu_s: list[float] = []
+
+    def on_tick(self, time_s, states, failsafe) -> None:
+        self.wall_s.append(time.perf_counter())
+        self.cpu_s.append(time.process_time())
+
+    def on_event(self, time_s, vehicle, kind, text) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def run_client(port: int) -> None:
+    ScriptedClient(port, setpoints, keep=False).run()
+
+
+def bare_stepping_s(sim_s: float) -> float:
+    """Wall time to advance the same vehicles with no bridge around them."""
+    fleet = vehicles()
+    ticks = round(sim_s * GUIDANCE_HZ)
+    start_s = time.perf_counter()
+    for _ in range(ticks):
+        for vehicle in fleet:
+            vehicle.advance(1.0 / GUIDANCE_HZ)
+    return time.perf_counter() - start_s
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sim-s", type=float, default=300.0, help="simulated seconds")
+    parser.add_argument("--no-record", action="store_true", help="skip tlogs, truth.npz and bridge.json")
+    parser.add_argument("--client", type=int, metavar="PORT", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.client is not None:
+        run_client(args.client)
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        config = BridgeConfig(
+            duration_s=args.sim_s, guidance_hz=GUIDANCE_HZ, bind_port=0, startup_timeout_s=30.0,
+            out_dir=None if args.no_record else Path(tmp),
+        )
+        clock = TickClock()
+        bridge = Bridge(vehicles(), config, observers=[clock])
+        client = subprocess.Popen([sys.executable, __file__, "--client", str(bridge.port)])
+        try:
+            result = bridge.run()
+        finally:
+            client.wait(timeout=30)
+    bare_s = bare_stepping_s(args.sim_s)
+    # Tick 0 waits for the client process to start: time from tick 1 to the last one.
+    ticks = len(clock.wall_s) - 2
+    wall_s = clock.wall_s[-1] - clock.wall_s[1]
+    cpu_s = clock.cpu_s[-1] - clock.cpu_s[1]
+    client_cpu_s = resource.getrusage(resource.RUSAGE_CHILDREN)
+    client_cpu_s = client_cpu_s.ru_utime + client_cpu_s.ru_stime
+    print(json.dumps({
+        "ticks": ticks,
+        "wall_s": round(wall_s, 3),
+        "ticks_per_s": round(ticks / wall_s, 1),
+        "real_time_factor": round(ticks / GUIDANCE_HZ / wall_s, 1),
+        "us_per_tick": round(wall_s / ticks * 1e6, 1),
+        "bridge_cpu_us_per_tick": round(cpu_s / ticks * 1e6, 1),
+        "client_cpu_us_per_tick": round(client_cpu_s / result.ticks * 1e6, 1),
+        "bare_vehicle_us_per_tick": round(bare_s / result.ticks * 1e6, 1),
+        "setpoints_accepted": result.counters.setpoints_accepted,
+        "lockstep_timeouts": result.counters.lockstep_timeouts,
+        "recorded": not args.no_record,
+    }))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,118 @@
+"""Fast MAVLink 2 framing of scalar-only messages, byte for byte what pymavlink does.
+
+pymavlink's ``message.pack(mav)`` builds a header object and strips trailing zeros
+byte by byte in Python, and its parser walks a datagram one state-machine step per
+message; at a few thousand ticks per second those costs dominate. :class:`Framer`
+packs the hot telemetry streams, and :func:`decode_datagram` decodes a datagram made
+only of clean, unsigned MAVLink 2 frames of scalar messages. Anything else (arrays,
+strings, signing, MAVLink 1, garbage) is left to pymavlink.
+"""
+
+from __future__ import annotations
+
+import operator
+import struct
+
+from sitl.mav import mavlink
+
+try:
+    from fastcrc.crc16 import mcrf4xx as _mcrf4xx  # what pymavlink itself uses when present
+
+    def _crc(data: bytes) -> int:
+        return _mcrf4xx(data, 0xFFFF)
+
+except ImportError:  # pragma: no cover - the slow pure-Python CRC of pymavlink
+
+    def _crc(data: bytes) -> int:
+        return mavlink.x25crc(data).crc
+
+
+_HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sys, comp, msgid low 16, high 8
+_CHECKSUM = struct.Struct("<H")
+
+
+class Framer:
+    """Packs one message type given its field values in the order of its ``*_encode`` call."""
+
+    def __init__(self, message_class: type) -> None:
+        if any(message_class.array_lengths):
+            raise ValueError(f"{message_class.msgname} has array or string fields; pack it with pymavlink")
+        self.msg_id: int = message_class.id
+        self._struct = message_class.unpacker
+        order = [message_class.fieldnames.index(name) for name in message_class.ordered_fieldnames]
+        # pymavlink sends fields sorted by size: reorder, unless the order is already that.
+        self._to_wire = None if order == list(range(len(order))) else operator.itemgetter(*order)
+        self._crc_extra = bytes((message_class.crc_extra,))
+
+    def frame(self, mav: mavlink.MAVLink, *values: float) -> bytes:
+        """The packet from ``mav``'s system and component; advances its sequence number."""
+        if self._to_wire is not None:
+            values = self._to_wire(values)
+        payload = self._struct.pack(*values)
+        # MAVLink 2 drops trailing zero bytes of the payload, keeping at least one.
+        payload = payload.rstrip(b"\x00") or payload[:1]
+        msg_id = self.msg_id
+        body = _HEADER.pack(
+            253, len(payload), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16
+        ) + payload
+        mav.seq = (mav.seq + 1) & 0xFF
+        return body + _CHECKSUM.pack(_crc(body[1:] + self._crc_extra))
+
+
+class _Decoder:
+    """Field layout of one scalar message type, for :func:`decode_datagram`."""
+
+    def __init__(self, message_class: type) -> None:
+        self.message_class = message_class
+        self.struct = message_class.unpacker
+        self.crc_extra = bytes((message_class.crc_extra,))
+        order = [message_class.ordered_fieldnames.index(name) for name in message_class.fieldnames]
+        self.to_fields = None if order == list(range(len(order))) else operator.itemgetter(*order)
+
+
+_DECODERS: dict[int, _Decoder] = {
+    msg_id: _Decoder(cls) for msg_id, cls in mavlink.mavlink_map.items() if not any(cls.array_lengths)
+}
+_HEADER_BYTES = _HEADER.size
+_MAGIC_V2 = 253
+
+
+def decode_datagram(data: bytes) -> list[mavlink.MAVLink_message] | None:
+    """The messages of ``data`` if it is nothing but whole, valid, unsigned MAVLink 2
+    frames of scalar messages; None otherwise (let pymavlink's parser have it)."""
+    messages = []
+    offset = 0
+    end = len(data)
+    while offset < end:
+        if end - offset < _HEADER_BYTES + 2 or data[offset] != _MAGIC_V2:
+            return None
+        magic, length, incompat, compat, seq, system, component, low, high = _HEADER.unpack_from(data, offset)
+        frame_end = offset + _HEADER_BYTES + length + 2
+        msg_id = low | (high << 16)
+        decoder = _DECODERS.get(msg_id)
+        if incompat != 0 or frame_end > end or decoder is None:
+            return None
+        frame = data[offset:frame_end]
+        checksum = _CHECKSUM.unpack_from(frame, _HEADER_BYTES + length)[0]
+        if checksum != _crc(frame[1:_HEADER_BYTES + length] + decoder.crc_extra):
+            return None
+        payload = frame[_HEADER_BYTES:_HEADER_BYTES + length]
+        size = decoder.struct.size
+        # Trailing zeros were dropped when it was packed; anything beyond the known size is ignored.
+        values = decoder.struct.unpack(payload[:size] if length >= size else payload + bytes(size - length))
+        if decoder.to_fields is not None:
+            values = decoder.to_fields(values)
+        message = decoder.message_class(*values)
+        # What pymavlink's decode() sets, so the message behaves like one it parsed.
+        message._header = mavlink.MAVLink_header(msg_id, incompat, compat, length, seq, system, component)
+        message._msgbuf = bytearray(frame)
+        message._payload = payload
+        message._crc = checksum
+        messages.append(message)
+        offset = frame_end
+    return messages
+
+
+def framer(name: str) -> Framer:
+    """The :class:`Framer` of the message called ``name`` (e.g. "ATTITUDE")."""
+    return Framer(mavlink.mavlink_map[getattr(mavlink, f"MAVLINK_MSG_ID_{name}")])
