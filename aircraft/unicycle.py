@@ -38,6 +38,7 @@ class Unicycle:
         self._heading_rad = heading_rad
         self._wind_ne_mps = (0.0, 0.0)
         self._flown = envelope.clamp(airspeed_mps, 0.0, altitude_m, fallback=(airspeed_mps, 0.0, altitude_m))
+        self._state: VehicleState | None = None  # built on demand, dropped when anything changes
 
     @property
     def physics_dt_s(self) -> float:
@@ -48,10 +49,12 @@ class Unicycle:
         self._flown = self.envelope.clamp(
             request.airspeed_mps, request.turn_rate_rps, request.altitude_m, fallback=previous
         )
+        self._state = None
         return self._flown
 
     def set_wind(self, north_mps: float, east_mps: float) -> None:
         self._wind_ne_mps = (float(north_mps), float(east_mps))
+        self._state = None
 
     def advance(self, duration_s: float) -> VehicleState:
         steps = steps_for(duration_s, self._dt_s)
@@ -63,10 +66,16 @@ class Unicycle:
         self._east_m += de + self._wind_ne_mps[1] * t
         self._heading_rad = wrap_angle(self._heading_rad + w * t)
         self._time_s += t
+        self._state = None
         return self.state
 
     @property
     def state(self) -> VehicleState:
+        if self._state is None:
+            self._state = self._build_state()
+        return self._state
+
+    def _build_state(self) -> VehicleState:
         v = self._flown.airspeed_mps
         vn = v * math.cos(self._heading_rad) + self._wind_ne_mps[0]
         ve = v * math.sin(self._heading_rad) + self._wind_ne_mps[1]

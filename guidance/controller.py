@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Mapping
 
-from guidance.formation import Motion, follower_command, follower_target
+from guidance.formation import Motion, follower_target, track_target
 from guidance.profile import LeaderProfile
 from guidance.se2 import Pose, unicycle_displacement, wrap_angle
 from guidance.tracker import Target, TrackerGains, TrackerOutput
@@ -93,9 +93,9 @@ class FormationController:
     def follower(self, name: str, own: Motion, parent: Motion) -> GuidanceCommand:
         """The agent of follower ``name``: Theorem 2 from its own and its parent's motion."""
         member = self.spec.tree.member(name)
-        out = follower_command(own, parent, member.offset, self.spec.gains, self._held.get(name))  # type: ignore[arg-type]
-        self._held[name] = out.intermediate_heading_rad
         target, _ = follower_target(parent, member.offset)  # type: ignore[arg-type]
+        out = track_target(own, target, self.spec.gains, self._held.get(name))
+        self._held[name] = out.intermediate_heading_rad
         return GuidanceCommand(out.airspeed_mps, out.turn_rate_rps, self.spec.altitudes_m.get(name, 0.0), out, target)
 
     def commands(self, time_s: float, motions: Mapping[str, Motion]) -> dict[str, GuidanceCommand]:

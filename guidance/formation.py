@@ -77,6 +77,11 @@ def follower_command(
 ) -> TrackerOutput:
     """Theorem 2, eqs. (21)-(22): (v_i, omega_i) from the follower's own and its parent's motion."""
     target, _ = follower_target(parent, offset)
+    return track_target(own, target, gains, held_heading_rad)
+
+
+def track_target(own: Motion, target: Target, gains: TrackerGains, held_heading_rad: float | None = None) -> TrackerOutput:
+    """Theorem 1 for a vehicle described by its :class:`Motion`."""
     return track(
         own.heading_rad,
         own.north_m,
