@@ -52,6 +52,8 @@ class ScriptedClient:
     answer(tick) decides whether a tick is answered (False: stay silent after the
     script's messages, to test the bridge's lockstep timeout). keep: record every
     message received in :attr:`messages` (tests); False keeps only the latest ones.
+    realtime: a real-time bridge sends no TIMESYNC, so each LOCAL_POSITION_NED of
+    system 1 is the tick instead, and nothing is answered.
     """
 
     def __init__(
@@ -62,11 +64,13 @@ class ScriptedClient:
         host: str = "127.0.0.1",
         idle_timeout_s: float = 5.0,
         keep: bool = True,
+        realtime: bool = False,
     ) -> None:
         self._bridge = (host, port)
         self._script = script
         self._answer = answer
         self._keep = keep
+        self._realtime = realtime
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self._socket.bind((host, 0))
@@ -76,6 +80,7 @@ class ScriptedClient:
         self._parser.robust_parsing = True
         self.view = ClientView()
         self.messages: list[mavlink.MAVLink_message] = []
+        self.datagram_bytes: list[int] = []
         self.ticks_answered = 0
         self.ended = False
         self._thread: threading.Thread | None = None
@@ -106,6 +111,8 @@ class ScriptedClient:
                     data = self._socket.recv(65535)
                 except socket.timeout:
                     return
+                if self._keep:
+                    self.datagram_bytes.append(len(data))
                 messages = decode_datagram(data)
                 if messages is None:
                     messages = self._parser.parse_buffer(data) or ()
@@ -121,7 +128,7 @@ class ScriptedClient:
         if self._keep:
             self.messages.append(message)
         self.view.latest[(message.get_srcSystem(), kind)] = message
-        if kind == "TIMESYNC" and message.tc1 == 0 and message.get_srcSystem() == 1:
+        if kind == "TIMESYNC" and message.tc1 == 0 and message.get_srcSystem() == 1 and not self._realtime:
             tick = self.view.tick
             self.view.tick += 1
             items = list(self._script(message.ts1 * 1e-9, self.view))
@@ -129,6 +136,9 @@ class ScriptedClient:
                 items.append(mavlink.MAVLink_timesync_message(message.ts1, message.ts1))
                 self.ticks_answered += 1
             self.send(items)
+        elif kind == "LOCAL_POSITION_NED" and self._realtime and message.get_srcSystem() == 1:
+            self.view.tick += 1
+            self.send(list(self._script(message.time_boot_ms * 1e-3, self.view)))
         elif kind == "STATUSTEXT" and message.text == "mission end" and not self.ended:
             # The last burst may span datagrams: read until it has all arrived.
             self.ended = True
@@ -166,7 +176,7 @@ def fly_scripted(
     from sitl.bridge import Bridge
 
     bridge = Bridge(vehicles, config, observers)
-    client = ScriptedClient(bridge.port, script, answer).start()
+    client = ScriptedClient(bridge.port, script, answer, realtime=config.clock == "realtime").start()
     try:
         result = bridge.run()
     finally:

@@ -17,7 +17,7 @@ from typing import Any
 
 log = logging.getLogger(__name__)
 
-#: Largest datagram the bridge sends, bytes (below the common 1500-byte MTU with headers).
+#: Datagrams stay below this many bytes (under the common 1500-byte MTU with headers).
 MAX_DATAGRAM_BYTES = 1400
 #: A peer silent for this long (wall seconds) no longer receives telemetry.
 PEER_SILENCE_S = 10.0
@@ -28,12 +28,13 @@ Address = tuple[str, int]
 
 
 def batch_packets(packets: Iterable[bytes], limit_bytes: int = MAX_DATAGRAM_BYTES) -> list[bytes]:
-    """Join whole packets into as few datagrams of at most ``limit_bytes`` as possible, in order."""
+    """Join whole packets, in order, into datagrams shorter than ``limit_bytes`` each,
+    filling each one before starting the next."""
     datagrams: list[bytes] = []
     parts: list[bytes] = []
     size = 0
     for packet in packets:
-        if parts and size + len(packet) > limit_bytes:
+        if parts and size + len(packet) >= limit_bytes:
             datagrams.append(b"".join(parts))
             parts = []
             size = 0

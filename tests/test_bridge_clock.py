@@ -1,0 +1,115 @@
+"""The clock: lockstep determinism, lockstep and startup timeouts, real time, stop()."""
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from aircraft.envelope import envelope_for
+from aircraft.unicycle import Unicycle
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.mav import MASK_VELOCITY_YAW_RATE, mavlink
+from sitl.scripted_client import ScriptedClient, fly_scripted
+from sitl.truth import ARRAY_FIELDS, load_truth
+
+C172 = envelope_for("c172p")
+
+
+def fleet():
+    return [Unicycle(f"u{i}", -40.0 * i, 25.0 * i, 0.1, 40.0, 300.0, C172, 1 / 120) for i in range(3)]
+
+
+def chase(time_s, view):
+    """Setpoints that depend on the telemetry just received, as guidance's do."""
+    messages = []
+    for system_id in (1, 2, 3):
+        position = view.latest.get((system_id, "LOCAL_POSITION_NED"))
+        east_m = position.y if position is not None else 0.0
+        messages.append(mavlink.MAVLink_set_position_target_local_ned_message(
+            int(time_s * 1000), system_id, 1, mavlink.MAV_FRAME_BODY_OFFSET_NED, MASK_VELOCITY_YAW_RATE,
+            0.0, 0.0, 0.0, 40.0 + 0.01 * east_m, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1 * math.sin(0.3 * time_s),
+        ))
+    return messages
+
+
+@pytest.mark.sitl
+def test_lockstep_runs_are_identical(tmp_path):
+    runs = []
+    for name in ("a", "b"):
+        out_dir = tmp_path / name
+        config = BridgeConfig(duration_s=5.0, bind_port=0, out_dir=out_dir, startup_timeout_s=10.0)
+        result, _ = fly_scripted(fleet(), config, chase)
+        assert result.counters.lockstep_timeouts == 0
+        runs.append(out_dir)
+    a, b = (load_truth(d / "truth.npz") for d in runs)
+    assert np.ptp(a.flown_airspeed_mps[:, 1]) > 0.1  # the setpoints did follow the telemetry
+    assert np.array_equal(a.time_s, b.time_s)
+    for name in ARRAY_FIELDS:
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    for vehicle in ("u0", "u1", "u2"):
+        assert (runs[0] / f"{vehicle}.tlog").read_bytes() == (runs[1] / f"{vehicle}.tlog").read_bytes()
+
+
+@pytest.mark.sitl
+def test_a_client_that_goes_silent_does_not_hang_the_bridge(tmp_path):
+    config = BridgeConfig(duration_s=1.0, bind_port=0, out_dir=tmp_path, lockstep_timeout_s=0.05,
+                          startup_timeout_s=10.0, failsafe_timeout_s=0.5)
+    result, client = fly_scripted(fleet(), config, chase, answer=lambda tick: tick < 5)
+    assert result.ticks == 20 and result.sim_time_s == 1.0
+    assert client.ticks_answered == 5
+    assert result.counters.lockstep_answers == 5
+    assert result.counters.lockstep_timeouts == 15
+    assert [e.kind for e in result.events if e.kind.endswith("timeout")] == ["lockstep_timeout"]  # rate limited
+
+
+@pytest.mark.sitl
+def test_without_any_client_the_startup_wait_ends_and_the_failsafe_takes_over(tmp_path):
+    config = BridgeConfig(duration_s=0.5, bind_port=0, out_dir=tmp_path, startup_timeout_s=0.2,
+                          lockstep_timeout_s=0.02, failsafe_timeout_s=0.2)
+    result = Bridge(fleet(), config).run()
+    assert result.ticks == 10
+    assert result.counters.lockstep_timeouts == 10
+    assert [e.kind for e in result.events if e.kind.endswith("timeout")] == ["startup_timeout", "lockstep_timeout"]
+    assert result.failsafe_s == pytest.approx({"u0": 0.3, "u1": 0.3, "u2": 0.3})
+    truth = load_truth(tmp_path / "truth.npz")
+    assert truth.failsafe[-1].all()
+
+
+@pytest.mark.sitl
+def test_a_client_may_start_after_the_bridge():
+    bridge = Bridge(fleet(), BridgeConfig(duration_s=1.0, bind_port=0, startup_timeout_s=10.0))
+    runner = threading.Thread(target=lambda: setattr(bridge, "result", bridge.run()))
+    runner.start()
+    time.sleep(0.2)  # the bridge has sent tick 0 to nobody and is waiting
+    client = ScriptedClient(bridge.port, chase).start()
+    runner.join(30)
+    client.join()
+    assert bridge.result.counters.lockstep_timeouts == 0
+    assert client.ticks_answered == 20
+
+
+@pytest.mark.sitl
+def test_realtime_follows_the_wall_clock_times_speedup(tmp_path):
+    config = BridgeConfig(duration_s=2.0, clock="realtime", speedup=10.0, bind_port=0, out_dir=tmp_path)
+    result, client = fly_scripted(fleet(), config, chase)
+    assert result.ticks == 40 and result.sim_time_s == 2.0
+    assert result.wall_time_s >= 2.0 / 10.0 * 0.95  # never ahead of the wall clock
+    assert not client.of("TIMESYNC")  # no lockstep requests in real time
+    assert result.counters.setpoints_accepted > 0
+    truth = load_truth(tmp_path / "truth.npz")
+    assert truth.flown_airspeed_mps[-1, 1] != 40.0  # the client's setpoints were flown
+
+
+@pytest.mark.sitl
+def test_stop_ends_a_run_early(tmp_path):
+    config = BridgeConfig(duration_s=1000.0, clock="realtime", bind_port=0, out_dir=tmp_path)
+    bridge = Bridge(fleet(), config)
+    threading.Timer(0.3, bridge.stop).start()
+    result = bridge.run()
+    assert 0.0 < result.sim_time_s < 10.0
+    assert result.sim_time_s == pytest.approx(result.ticks / 20.0)
+    truth = load_truth(tmp_path / "truth.npz")
+    assert len(truth.time_s) == result.ticks + 1
+    assert (tmp_path / "bridge.json").exists()
