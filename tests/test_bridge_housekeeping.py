@@ -1,0 +1,165 @@
+"""Ground-station housekeeping: parameters, the empty mission, commands, time sync, and
+fixed outputs that get telemetry without speaking first."""
+
+import math
+import socket
+from collections import Counter
+
+import pytest
+
+from aircraft.envelope import UNBOUNDED_UNICYCLE, envelope_for
+from aircraft.unicycle import Unicycle
+from sitl.bridge import BridgeConfig
+from sitl.mav import encoder, mavlink
+from sitl.scripted_client import CLIENT_COMPONENT_ID, CLIENT_SYSTEM_ID, fly_scripted
+
+ATTITUDE_ID = mavlink.MAVLINK_MSG_ID_ATTITUDE
+
+
+def command(target_system, command_id, param1=0.0, param2=0.0):
+    return mavlink.MAVLink_command_long_message(target_system, 1, command_id, 0, param1, param2, 0, 0, 0, 0, 0)
+
+
+REQUESTS = {
+    0: [mavlink.MAVLink_param_request_list_message(0, 0)],
+    1: [mavlink.MAVLink_param_request_read_message(1, 1, b"ENV_ARSPD_MAX", -1),
+        mavlink.MAVLink_param_request_read_message(2, 1, b"", 0),
+        mavlink.MAVLink_param_request_read_message(1, 1, b"NO_SUCH_PARAM", -1),
+        mavlink.MAVLink_param_set_message(1, 1, b"ENV_ARSPD_MAX", 99.0, mavlink.MAV_PARAM_TYPE_REAL32)],
+    2: [mavlink.MAVLink_mission_request_list_message(2, 1, mavlink.MAV_MISSION_TYPE_FENCE),
+        mavlink.MAVLink_request_data_stream_message(1, 1, 0, 10, 1)],
+    3: [command(1, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
+        command(2, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION),
+        command(1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)],
+    # ATTITUDE of system 2 to 2 Hz from tick 4 on
+    4: [command(2, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, ATTITUDE_ID, 500_000),
+        command(2, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, ATTITUDE_ID),
+        command(2, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_BATTERY_STATUS, 500_000)],
+    5: [mavlink.MAVLink_timesync_message(0, 123456789),
+        mavlink.MAVLink_rc_channels_override_message(1, 1, *([1500] * 8)),
+        mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3)],
+    6: [command(7, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)],  # not ours
+}
+
+
+def requests(time_s, view):
+    return REQUESTS.get(view.tick - 1, [])
+
+
+@pytest.fixture(scope="module")
+def session():
+    listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    listener.bind(("127.0.0.1", 0))
+    listener.settimeout(0.0)
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+    vehicles = [
+        Unicycle("one", airspeed_mps=40.0, altitude_m=300.0, envelope=envelope_for("c172p"), physics_dt_s=1 / 120),
+        Unicycle("two", airspeed_mps=1.0, envelope=UNBOUNDED_UNICYCLE, physics_dt_s=0.01),
+    ]
+    config = BridgeConfig(duration_s=2.0, bind_port=0, startup_timeout_s=10.0, failsafe_timeout_s=100.0,
+                          outputs=(listener.getsockname(),))
+    result, client = fly_scripted(vehicles, config, requests)
+    heard = []
+    parser = encoder(254)
+    while True:
+        try:
+            heard.extend(parser.parse_buffer(listener.recv(65535)) or [])
+        except BlockingIOError:
+            break
+    listener.close()
+    return result, client, heard
+
+
+@pytest.mark.sitl
+def test_parameter_list_from_every_system(session):
+    _, client, _ = session
+    one = [m for m in client.of("PARAM_VALUE", 1)]
+    two = [m for m in client.of("PARAM_VALUE", 2)]
+    listed_one = {m.param_id: m.param_value for m in one[: one[0].param_count]}
+    assert listed_one["SYSID_THISMAV"] == 1.0
+    assert listed_one["ENV_ARSPD_MIN"] == 30.0 and listed_one["ENV_ARSPD_MAX"] == 65.0
+    assert listed_one["ENV_BANK_MAX_DEG"] == pytest.approx(45.0)
+    assert listed_one["FS_TIMEOUT_S"] == 100.0
+    assert [m.param_index for m in one[: one[0].param_count]] == list(range(one[0].param_count))
+    listed_two = {m.param_id for m in two[: two[0].param_count]}
+    assert "ENV_BANK_MAX_DEG" not in listed_two  # the unbounded unicycle has no bank limit
+    assert all(m.param_type == mavlink.MAV_PARAM_TYPE_REAL32 for m in one + two)
+
+
+@pytest.mark.sitl
+def test_parameter_read_and_set(session):
+    _, client, _ = session
+    one = client.of("PARAM_VALUE", 1)
+    count = one[0].param_count
+    # after the list: read by name, then the read-only answer to PARAM_SET; the unknown name got nothing
+    assert [(m.param_id, m.param_value) for m in one[count:]] == [("ENV_ARSPD_MAX", 65.0), ("ENV_ARSPD_MAX", 65.0)]
+    two = client.of("PARAM_VALUE", 2)
+    assert two[two[0].param_count].param_index == 0 and two[two[0].param_count].param_id == "SYSID_THISMAV"
+
+
+@pytest.mark.sitl
+def test_mission_is_empty(session):
+    _, client, _ = session
+    [count] = client.of("MISSION_COUNT")
+    assert count.get_srcSystem() == 2 and count.count == 0
+    assert count.mission_type == mavlink.MAV_MISSION_TYPE_FENCE
+    assert (count.target_system, count.target_component) == (CLIENT_SYSTEM_ID, CLIENT_COMPONENT_ID)
+
+
+@pytest.mark.sitl
+def test_commands_are_acknowledged(session):
+    _, client, _ = session
+    acks = [(m.get_srcSystem(), m.command, m.result) for m in client.of("COMMAND_ACK")]
+    accepted, unsupported = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_UNSUPPORTED
+    assert acks == [
+        (1, mavlink.MAV_CMD_REQUEST_MESSAGE, accepted),
+        (2, mavlink.MAV_CMD_REQUEST_MESSAGE, accepted),
+        (1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, unsupported),
+        (2, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, accepted),
+        (2, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, accepted),
+        (2, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, unsupported),  # a message the bridge doesn't stream
+    ]
+    assert all(m.target_system == CLIENT_SYSTEM_ID for m in client.of("COMMAND_ACK"))
+    [version] = client.of("AUTOPILOT_VERSION")
+    assert version.get_srcSystem() == 1
+    assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    assert len(client.of("HOME_POSITION", 2)) == 1 + 1  # streamed at t = 0, and on request
+    [interval] = client.of("MESSAGE_INTERVAL")
+    assert (interval.message_id, interval.interval_us) == (ATTITUDE_ID, 500_000)
+
+
+@pytest.mark.sitl
+def test_message_interval_changes_the_stream_rate(session):
+    _, client, _ = session
+    one = [m.time_boot_ms for m in client.of("ATTITUDE", 1)]
+    two = [m.time_boot_ms for m in client.of("ATTITUDE", 2)]
+    assert one == list(range(0, 2001, 50))
+    # every tick until the request during tick 4, then every 10th tick (20 Hz / 2 Hz)
+    assert two == [0, 50, 100, 150, 200, 500, 1000, 1500, 2000]
+
+
+@pytest.mark.sitl
+def test_time_sync_requests_are_answered(session):
+    _, client, _ = session
+    answers = [m for m in client.of("TIMESYNC", 1) if m.ts1 == 123456789]
+    assert len(answers) == 1 and answers[0].tc1 > 0
+
+
+@pytest.mark.sitl
+def test_other_messages_are_counted_as_unsupported(session):
+    result, _, _ = session
+    assert result.counters.rejected["unsupported"] == 1  # RC_CHANNELS_OVERRIDE
+    assert result.counters.heartbeats_received == 2  # the client's hello, and the one at tick 5
+    assert sum(result.counters.rejected.values()) == 1
+
+
+@pytest.mark.sitl
+def test_outputs_get_telemetry_but_not_the_replies(session):
+    result, client, heard = session
+    kinds = Counter(m.get_type() for m in heard)
+    assert kinds["LOCAL_POSITION_NED"] == 2 * 41
+    assert kinds["TIMESYNC"] == 40
+    for reply in ("PARAM_VALUE", "COMMAND_ACK", "MISSION_COUNT", "AUTOPILOT_VERSION"):
+        assert kinds[reply] == 0
+    assert kinds["BAD_DATA"] == 0
+    assert math.isfinite(result.wall_time_s)

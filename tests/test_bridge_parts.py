@@ -1,0 +1,108 @@
+"""The bridge's parts without sockets: batching, stream schedules, telemetry encoding at
+the edges, the truth recorder."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from aircraft.envelope import UNBOUNDED_UNICYCLE
+from aircraft.unicycle import Unicycle
+from aircraft.vehicle import FlownCommand, VehicleCommand
+from sitl.bridge import clamp_text
+from sitl.framing import decode_datagram
+from sitl.mav import encoder
+from sitl.telemetry import DEFAULT_RATES_HZ, TelemetryEncoder, TelemetrySchedule, pitch_estimate_rad, resolve_rates_hz
+from sitl.truth import ARRAY_FIELDS, TruthRecorder, load_truth
+from sitl.udp import batch_packets
+
+
+@given(sizes=st.lists(st.integers(1, 280), max_size=60), limit=st.integers(300, 1500))
+def test_batching_keeps_order_and_fills_each_datagram(sizes, limit):
+    packets = [bytes([k % 256]) * size for k, size in enumerate(sizes)]
+    datagrams = batch_packets(packets, limit)
+    assert b"".join(datagrams) == b"".join(packets)
+    assert all(len(d) < limit for d in datagrams)
+    # greedy: the first packet of each datagram would not have fit in the one before
+    starts = np.cumsum([0] + [len(d) for d in datagrams])
+    offsets = np.cumsum([0] + sizes)
+    for k in range(1, len(datagrams)):
+        first = sizes[list(offsets).index(starts[k])]
+        assert len(datagrams[k - 1]) + first >= limit
+
+
+def test_schedule_in_whole_ticks():
+    schedule = TelemetrySchedule(20.0, resolve_rates_hz(10.0))
+    assert set(schedule.due(0)) == set(DEFAULT_RATES_HZ)
+    assert schedule.due(1) == []
+    assert set(schedule.due(2)) == {"LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD", "POSITION_TARGET_LOCAL_NED"}
+    assert set(schedule.due(4)) == set(schedule.due(2)) | {"GLOBAL_POSITION_INT", "GPS_RAW_INT"}
+    assert "HOME_POSITION" in schedule.due(100) and "HOME_POSITION" not in schedule.due(20)
+    assert schedule.interval_us("ATTITUDE") == 100_000
+    schedule.set_interval_us("ATTITUDE", 1_000_000)
+    assert "ATTITUDE" in schedule.due(20) and "ATTITUDE" not in schedule.due(10)
+    schedule.set_interval_us("ATTITUDE", -1)
+    assert schedule.interval_us("ATTITUDE") == -1 and "ATTITUDE" not in schedule.due(0)
+    schedule.set_interval_us("ATTITUDE", 0)  # back to the default
+    assert schedule.interval_us("ATTITUDE") == 100_000
+    schedule.set_interval_us("ATTITUDE", 1)  # faster than a tick: every tick
+    assert schedule.interval_us("ATTITUDE") == 50_000
+
+
+def test_rate_overrides():
+    rates = resolve_rates_hz(20.0, {"GPS_RAW_INT": 0.0, "HEARTBEAT": 2.0})
+    assert rates["GPS_RAW_INT"] == 0.0 and rates["HEARTBEAT"] == 2.0 and rates["ATTITUDE"] == 20.0
+    assert "GPS_RAW_INT" not in TelemetrySchedule(20.0, rates).due(0)
+    with pytest.raises(ValueError, match="NOPE"):
+        resolve_rates_hz(20.0, {"NOPE": 1.0})
+
+
+def test_extreme_states_still_encode():
+    # a runaway ideal vehicle: integer fields saturate instead of failing to pack
+    vehicle = Unicycle("far", 1e9, -1e9, 2.0, 5e5, 1e8, UNBOUNDED_UNICYCLE, 0.01)
+    telemetry = TelemetryEncoder(encoder(1), 47.0, 8.0, 488.0, 0)
+    packets = telemetry.packets(list(DEFAULT_RATES_HZ), 12.5, vehicle.state, failsafe=True)
+    assert len(packets) == len(DEFAULT_RATES_HZ)
+    decoded = {m.get_type(): m for p in packets for m in (decode_datagram(p) or [])}
+    assert decoded["GLOBAL_POSITION_INT"].vx == -32768  # heading 2 rad: flying south, fast
+    assert decoded["GLOBAL_POSITION_INT"].vy == 32767
+    assert decoded["GPS_RAW_INT"].vel == 65534
+    assert -900_000_000 <= decoded["GLOBAL_POSITION_INT"].lat <= 900_000_000
+    assert decoded["HEARTBEAT"].system_status == 5  # CRITICAL
+    assert 0 <= decoded["VFR_HUD"].heading <= 359
+
+
+def test_pitch_estimate():
+    level = Unicycle("u", airspeed_mps=40.0).state
+    assert pitch_estimate_rad(level) == 0.0
+    climbing = replace(level, climb_rate_mps=4.0, angle_of_attack_rad=0.05, bank_rad=math.radians(60.0))
+    assert pitch_estimate_rad(climbing) == pytest.approx(math.asin(0.1) + 0.05 * 0.5)
+
+
+def test_clamp_text_names_what_changed():
+    text = clamp_text(VehicleCommand(80.0, 0.5, 100.0), FlownCommand(65.0, 0.2, 100.0, True, True, False), 1.0, 1.0)
+    assert text == "clamp airspeed 80.0->65.0 m/s, turn 0.500->0.200 rad/s"
+    assert "climb 9.0->3.0" in clamp_text(VehicleCommand(40.0, 0.0, 100.0), FlownCommand(40.0, 0.0, 100.0), 9.0, 3.0)
+
+
+def test_truth_recorder_grows_past_its_estimate(tmp_path):
+    vehicles = [Unicycle("a", airspeed_mps=10.0), Unicycle("b", 5.0, 5.0, 1.0, 20.0, 50.0)]
+    recorder = TruthRecorder(tmp_path / "truth.npz", [v.name for v in vehicles], expected_ticks=2)
+    for k in range(5):
+        recorder.on_tick(0.05 * k, [v.state for v in vehicles], [k == 3, False])
+        for v in vehicles:
+            v.advance(0.05)
+    recorder.close()
+    recorder.close()  # idempotent
+    truth = load_truth(tmp_path / "truth.npz")
+    assert truth.names == ("a", "b") and truth.vehicle("b") == 1
+    assert np.allclose(truth.time_s, 0.05 * np.arange(5))
+    for name in ARRAY_FIELDS:
+        assert getattr(truth, name).shape == (5, 2), name
+    assert truth.failsafe[:, 0].tolist() == [False, False, False, True, False]
+    assert truth.failsafe.dtype == bool and truth.clamped.dtype == bool
+    assert np.allclose(truth.north_m[:, 0], 10.0 * 0.05 * np.arange(5))
+    assert np.all(truth.altitude_m[:, 1] == 50.0) and np.all(truth.flown_airspeed_mps[:, 1] == 20.0)
