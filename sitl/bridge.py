@@ -299,7 +299,7 @@ class Bridge:
             for k in range(config.n_ticks):
                 if self._stop.is_set():
                     break
-                self._begin_tick(k * tick_s)
+                self._begin_tick(k / config.guidance_hz)
                 self._observe()
                 self._send_burst(k, timesync=lockstep)
                 if lockstep:
@@ -309,7 +309,7 @@ class Bridge:
                 self._run_failsafe()
                 self._advance(tick_s)
                 ticks = k + 1
-            self._begin_tick(ticks * tick_s)
+            self._begin_tick(ticks / config.guidance_hz)
             self._observe()
             for system in self._systems:
                 system.pending.append(statustext(mavlink.MAV_SEVERITY_INFO, "mission end"))
@@ -354,9 +354,10 @@ class Bridge:
         self._stamp_us = tlog_timestamp_us(self.config.start_unix_s, time_s)
 
     def _observe(self) -> None:
+        states = tuple(self._states)  # observers may keep them; the list changes every tick
         failsafe = tuple(self._failsafe.active)
         for observer in self._observers:
-            observer.on_tick(self._time_s, self._states, failsafe)
+            observer.on_tick(self._time_s, states, failsafe)
 
     def _send_burst(self, tick: int, timesync: bool) -> None:
         """The tick's telemetry of every system, then pending texts, then the TIMESYNC."""

@@ -163,3 +163,38 @@ def test_outputs_get_telemetry_but_not_the_replies(session):
         assert kinds[reply] == 0
     assert kinds["BAD_DATA"] == 0
     assert math.isfinite(result.wall_time_s)
+
+
+@pytest.mark.sitl
+def test_a_mavutil_ground_station_connects():
+    """pymavlink's own link classes, as MAVProxy uses them: heartbeat, parameters, time."""
+    import threading
+
+    from pymavlink import mavutil
+
+    from sitl.bridge import Bridge
+
+    vehicles = [Unicycle("one", airspeed_mps=40.0, altitude_m=300.0, envelope=envelope_for("c172p"),
+                         physics_dt_s=1 / 120)]
+    bridge = Bridge(vehicles, BridgeConfig(duration_s=3.0, clock="realtime", speedup=3.0, bind_port=0))
+    runner = threading.Thread(target=bridge.run)
+    runner.start()
+    link = mavutil.mavlink_connection(f"udpout:127.0.0.1:{bridge.port}", source_system=255, dialect="common")
+    try:
+        link.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        heartbeat = link.wait_heartbeat(timeout=5)
+        assert heartbeat is not None and link.target_system == 1 and heartbeat.get_srcComponent() == 1
+        assert link.mavlink20()
+        link.param_fetch_all()
+        params = {}
+        while len(params) < 5:
+            message = link.recv_match(type="PARAM_VALUE", blocking=True, timeout=5)
+            assert message is not None
+            params[message.param_id] = message.param_value
+        assert params["ENV_ARSPD_MAX"] == 65.0
+        position = link.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=5)
+        assert position is not None and position.relative_alt == 300_000
+    finally:
+        runner.join(30)
+        link.close()
+    assert not runner.is_alive()
