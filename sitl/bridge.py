@@ -371,8 +371,7 @@ class Bridge:
                 by_type[name] = by_type.get(name, 0) + 1
             self.counters.telemetry_sent += len(own)
             if system.tlog is not None:
-                for packet in own:
-                    system.tlog.write(self._stamp_us, packet)
+                system.tlog.write_many(self._stamp_us, own)
             packets.extend(own)
             if system.pending:
                 packets.extend(self._packed(system, m) for m in system.pending)

@@ -6,6 +6,7 @@ timestamp in microseconds since the Unix epoch.
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from pathlib import Path
 from typing import BinaryIO
 
@@ -34,14 +35,18 @@ class TlogWriter:
 
     def write(self, timestamp_us: int, packet: bytes) -> None:
         """Record one MAVLink packet at ``timestamp_us``."""
+        self.write_many(timestamp_us, (packet,))
+
+    def write_many(self, timestamp_us: int, packets: Sequence[bytes]) -> None:
+        """Record several packets that share one timestamp (a tick's burst)."""
         if self._file is None:
             raise ValueError(f"tlog {self.path} is closed")
         if timestamp_us != self._stamp_us:  # most packets of a tick share one stamp
             self._stamp = _TIMESTAMP.pack(timestamp_us)
             self._stamp_us = timestamp_us
-        self._file.write(self._stamp)
-        self._file.write(packet)
-        self.packets += 1
+        stamp = self._stamp
+        self._file.write(b"".join([part for packet in packets for part in (stamp, packet)]))
+        self.packets += len(packets)
 
     def close(self) -> None:
         if self._file is not None:

@@ -25,15 +25,16 @@ MAVLOGDUMP = Path(sys.executable).with_name("mavlogdump.py")
 def test_record_layout(tmp_path):
     packet = pack(encoder(1), mavlink.MAVLink_timesync_message(0, 5))
     writer = TlogWriter(tmp_path / "x.tlog")
-    writer.write(1_000_000_000_000_123, packet)
-    writer.write(1_000_000_000_000_123, packet)
+    writer.write_many(1_000_000_000_000_123, [packet, packet])
     writer.write(7, packet)
+    assert writer.packets == 3
     writer.close()
     data = (tmp_path / "x.tlog").read_bytes()
     record = 8 + len(packet)
     assert len(data) == 3 * record
     assert struct.unpack(">Q", data[:8])[0] == 1_000_000_000_000_123
     assert data[8:record] == packet
+    assert data[record:2 * record] == data[:record]
     assert struct.unpack(">Q", data[2 * record:2 * record + 8])[0] == 7
     with pytest.raises(ValueError):
         writer.write(8, packet)
