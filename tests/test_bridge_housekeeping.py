@@ -47,7 +47,7 @@ def requests(time_s, view):
 
 
 @pytest.fixture(scope="module")
-def session():
+def ground_station():
     listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     listener.bind(("127.0.0.1", 0))
     listener.settimeout(0.0)
@@ -71,8 +71,8 @@ def session():
 
 
 @pytest.mark.sitl
-def test_parameter_list_from_every_system(session):
-    _, client, _ = session
+def test_parameter_list_from_every_system(ground_station):
+    _, client, _ = ground_station
     one = [m for m in client.of("PARAM_VALUE", 1)]
     two = [m for m in client.of("PARAM_VALUE", 2)]
     listed_one = {m.param_id: m.param_value for m in one[: one[0].param_count]}
@@ -87,8 +87,8 @@ def test_parameter_list_from_every_system(session):
 
 
 @pytest.mark.sitl
-def test_parameter_read_and_set(session):
-    _, client, _ = session
+def test_parameter_read_and_set(ground_station):
+    _, client, _ = ground_station
     one = client.of("PARAM_VALUE", 1)
     count = one[0].param_count
     # after the list: read by name, then the read-only answer to PARAM_SET; the unknown name got nothing
@@ -98,8 +98,8 @@ def test_parameter_read_and_set(session):
 
 
 @pytest.mark.sitl
-def test_mission_is_empty(session):
-    _, client, _ = session
+def test_mission_is_empty(ground_station):
+    _, client, _ = ground_station
     [count] = client.of("MISSION_COUNT")
     assert count.get_srcSystem() == 2 and count.count == 0
     assert count.mission_type == mavlink.MAV_MISSION_TYPE_FENCE
@@ -107,8 +107,8 @@ def test_mission_is_empty(session):
 
 
 @pytest.mark.sitl
-def test_commands_are_acknowledged(session):
-    _, client, _ = session
+def test_commands_are_acknowledged(ground_station):
+    _, client, _ = ground_station
     acks = [(m.get_srcSystem(), m.command, m.result) for m in client.of("COMMAND_ACK")]
     accepted, unsupported = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_UNSUPPORTED
     assert acks == [
@@ -129,8 +129,8 @@ def test_commands_are_acknowledged(session):
 
 
 @pytest.mark.sitl
-def test_message_interval_changes_the_stream_rate(session):
-    _, client, _ = session
+def test_message_interval_changes_the_stream_rate(ground_station):
+    _, client, _ = ground_station
     one = [m.time_boot_ms for m in client.of("ATTITUDE", 1)]
     two = [m.time_boot_ms for m in client.of("ATTITUDE", 2)]
     assert one == list(range(0, 2001, 50))
@@ -139,23 +139,23 @@ def test_message_interval_changes_the_stream_rate(session):
 
 
 @pytest.mark.sitl
-def test_time_sync_requests_are_answered(session):
-    _, client, _ = session
+def test_time_sync_requests_are_answered(ground_station):
+    _, client, _ = ground_station
     answers = [m for m in client.of("TIMESYNC", 1) if m.ts1 == 123456789]
     assert len(answers) == 1 and answers[0].tc1 > 0
 
 
 @pytest.mark.sitl
-def test_other_messages_are_counted_as_unsupported(session):
-    result, _, _ = session
+def test_other_messages_are_counted_as_unsupported(ground_station):
+    result, _, _ = ground_station
     assert result.counters.rejected["unsupported"] == 1  # RC_CHANNELS_OVERRIDE
     assert result.counters.heartbeats_received == 2  # the client's hello, and the one at tick 5
     assert sum(result.counters.rejected.values()) == 1
 
 
 @pytest.mark.sitl
-def test_outputs_get_telemetry_but_not_the_replies(session):
-    result, client, heard = session
+def test_outputs_get_telemetry_but_not_the_replies(ground_station):
+    result, client, heard = ground_station
     kinds = Counter(m.get_type() for m in heard)
     assert kinds["LOCAL_POSITION_NED"] == 2 * 41
     assert kinds["TIMESYNC"] == 40
