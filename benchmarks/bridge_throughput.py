@@ -1,11 +1,12 @@
-"""Lockstep throughput of the SITL bridge: 3 ideal unicycles against a minimal client.
+"""Lockstep throughput of the SITL bridge: 3 vehicles against a minimal client.
 
 The client runs in its own process (as the guidance does), answers every tick with
 three setpoints and the TIMESYNC, and parses all telemetry. Prints one JSON object:
-ticks per wall second, the real-time factor, and the bridge's cost per tick beside the
-cost of stepping the same vehicles bare.
+ticks per wall second, the real-time factor, CPU per tick of the bridge process and of
+the client, and the cost of stepping the same vehicles with no bridge around them.
+Ideal unicycles by default (the bridge's own cost); ``--aircraft c172p`` flies JSBSim.
 
-    PYTHONPATH=. python benchmarks/bridge_throughput.py [--sim-s 300] [--no-record]
+    PYTHONPATH=. python benchmarks/bridge_throughput.py [--sim-s 300] [--no-record] [--aircraft c172p]
 """
 
 from __future__ import annotations
@@ -30,7 +31,14 @@ GUIDANCE_HZ = 20.0
 PHYSICS_DT_S = 1.0 / 120.0
 
 
-def vehicles() -> list[Unicycle]:
+def vehicles(aircraft: str | None = None) -> list:
+    if aircraft is not None:
+        from aircraft.jsbsim_aircraft import JSBSimAircraft
+
+        return [
+            JSBSimAircraft(f"uav{i}", aircraft, -50.0 * i, 30.0 * i, 0.0, 40.0, 300.0, physics_hz=1 / PHYSICS_DT_S)
+            for i in range(N_VEHICLES)
+        ]
     return [
         Unicycle(f"uav{i}", north_m=-50.0 * i, east_m=30.0 * i, airspeed_mps=40.0, altitude_m=300.0,
                  envelope=envelope_for("c172p"), physics_dt_s=PHYSICS_DT_S)
@@ -70,9 +78,9 @@ def run_client(port: int) -> None:
     ScriptedClient(port, setpoints, keep=False).run()
 
 
-def bare_stepping_s(sim_s: float) -> float:
+def bare_stepping_s(sim_s: float, aircraft: str | None) -> float:
     """Wall time to advance the same vehicles with no bridge around them."""
-    fleet = vehicles()
+    fleet = vehicles(aircraft)
     ticks = round(sim_s * GUIDANCE_HZ)
     start_s = time.perf_counter()
     for _ in range(ticks):
@@ -85,6 +93,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-s", type=float, default=300.0, help="simulated seconds")
     parser.add_argument("--no-record", action="store_true", help="skip tlogs, truth.npz and bridge.json")
+    parser.add_argument("--aircraft", help="fly this JSBSim model instead of unicycles, e.g. c172p")
     parser.add_argument("--client", type=int, metavar="PORT", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.client is not None:
@@ -96,13 +105,13 @@ def main() -> None:
             out_dir=None if args.no_record else Path(tmp),
         )
         clock = TickClock()
-        bridge = Bridge(vehicles(), config, observers=[clock])
+        bridge = Bridge(vehicles(args.aircraft), config, observers=[clock])
         client = subprocess.Popen([sys.executable, __file__, "--client", str(bridge.port)])
         try:
             result = bridge.run()
         finally:
             client.wait(timeout=30)
-    bare_s = bare_stepping_s(args.sim_s)
+    bare_s = bare_stepping_s(args.sim_s, args.aircraft)
     # Tick 0 waits for the client process to start: time from tick 1 to the last one.
     ticks = len(clock.wall_s) - 2
     wall_s = clock.wall_s[-1] - clock.wall_s[1]
@@ -121,6 +130,7 @@ def main() -> None:
         "setpoints_accepted": result.counters.setpoints_accepted,
         "lockstep_timeouts": result.counters.lockstep_timeouts,
         "recorded": not args.no_record,
+        "vehicles": args.aircraft or "unicycle",
     }))
 
 
