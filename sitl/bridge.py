@@ -30,12 +30,12 @@ from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState
-from sitl.framing import decode_datagram, framer
 from sitl.failsafe import FailsafeMonitor, loiter_command
+from sitl.framing import decode_datagram, framer, pack
 from sitl.housekeeping import HOUSEKEEPING_TYPES, Housekeeping, vehicle_parameters
 from sitl.mav import encoder, mavlink, system_id_of
 from sitl.setpoints import GARBAGE, REJECTION_REASONS, UNSUPPORTED, Setpoint, validate
-from sitl.telemetry import TelemetryEncoder, TelemetrySchedule, pack, resolve_rates_hz, statustext
+from sitl.telemetry import TelemetryEncoder, TelemetrySchedule, resolve_rates_hz, statustext
 from sitl.tlog import TlogWriter, tlog_timestamp_us
 from sitl.truth import TruthRecorder
 from sitl.udp import Address, Peer, UdpLink, batch_packets

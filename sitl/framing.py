@@ -113,6 +113,14 @@ def decode_datagram(data: bytes) -> list[mavlink.MAVLink_message] | None:
     return messages
 
 
+def pack(mav: mavlink.MAVLink, message: mavlink.MAVLink_message) -> bytes:
+    """pymavlink's packing of any message from ``mav``'s system; advances its sequence number
+    (``message.pack`` alone does not)."""
+    packet = message.pack(mav)
+    mav.seq = (mav.seq + 1) & 0xFF
+    return packet
+
+
 def framer(name: str) -> Framer:
     """The :class:`Framer` of the message called ``name`` (e.g. "ATTITUDE")."""
     return Framer(mavlink.mavlink_map[getattr(mavlink, f"MAVLINK_MSG_ID_{name}")])

@@ -13,9 +13,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from sitl.framing import decode_datagram
+from sitl.framing import decode_datagram, pack
 from sitl.mav import mavlink
-from sitl.telemetry import pack
 from sitl.udp import MAX_DATAGRAM_BYTES, batch_packets
 
 if TYPE_CHECKING:

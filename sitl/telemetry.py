@@ -12,7 +12,7 @@ import math
 from collections.abc import Mapping
 
 from aircraft.vehicle import VehicleState
-from sitl.framing import framer
+from sitl.framing import framer, pack
 from sitl.geodesy import degrees_e7, ned_to_geodetic
 from sitl.mav import MASK_VELOCITY_YAW_RATE_ALTITUDE, mavlink
 
@@ -60,13 +60,6 @@ _LOCAL_POSITION_NED = framer("LOCAL_POSITION_NED")
 _ATTITUDE = framer("ATTITUDE")
 _VFR_HUD = framer("VFR_HUD")
 _POSITION_TARGET_LOCAL_NED = framer("POSITION_TARGET_LOCAL_NED")
-
-
-def pack(mav: mavlink.MAVLink, message: mavlink.MAVLink_message) -> bytes:
-    """Packet bytes of ``message`` from ``mav``'s system; advances its sequence number."""
-    packet = message.pack(mav)
-    mav.seq = (mav.seq + 1) & 0xFF
-    return packet
 
 
 def period_ticks(rate_hz: float, guidance_hz: float) -> int:

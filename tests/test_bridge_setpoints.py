@@ -15,7 +15,7 @@ from sitl.mav import MASK_VELOCITY_YAW_RATE_ALTITUDE as MASK_ALTITUDE
 from sitl.mav import encoder, mavlink
 from sitl.scripted_client import fly_scripted
 from sitl.setpoints import REJECTION_REASONS, Setpoint, validate
-from sitl.telemetry import pack
+from sitl.framing import pack
 from sitl.truth import ARRAY_FIELDS, load_truth
 
 BODY_OFFSET = mavlink.MAV_FRAME_BODY_OFFSET_NED

@@ -15,7 +15,7 @@ from aircraft.unicycle import Unicycle
 from sitl.bridge import BridgeConfig
 from sitl.mav import MASK_VELOCITY_YAW_RATE, encoder, mavlink
 from sitl.scripted_client import fly_scripted
-from sitl.telemetry import pack
+from sitl.framing import pack
 from sitl.tlog import TlogWriter, tlog_timestamp_us
 
 START_UNIX_S = 1_767_225_600.0
