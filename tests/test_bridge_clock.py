@@ -113,3 +113,19 @@ def test_stop_ends_a_run_early(tmp_path):
     truth = load_truth(tmp_path / "truth.npz")
     assert len(truth.time_s) == result.ticks + 1
     assert (tmp_path / "bridge.json").exists()
+
+
+@pytest.mark.sitl
+def test_an_output_nobody_listens_to_does_not_disturb_the_run():
+    import socket
+
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    closed_port = probe.getsockname()[1]
+    probe.close()  # nothing listens there now: sends come back as ICMP port unreachable
+    config = BridgeConfig(duration_s=2.0, bind_port=0, startup_timeout_s=10.0, lockstep_timeout_s=5.0,
+                          outputs=(("127.0.0.1", closed_port),))
+    result, client = fly_scripted(fleet(), config, chase)
+    assert result.counters.lockstep_timeouts == 0
+    assert client.ticks_answered == 40
+    assert result.counters.setpoints_accepted == 3 * 40
