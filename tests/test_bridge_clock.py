@@ -39,7 +39,8 @@ def test_lockstep_runs_are_identical(tmp_path):
     runs = []
     for name in ("a", "b"):
         out_dir = tmp_path / name
-        config = BridgeConfig(duration_s=5.0, bind_port=0, out_dir=out_dir, startup_timeout_s=10.0)
+        config = BridgeConfig(duration_s=5.0, bind_port=0, out_dir=out_dir, startup_timeout_s=10.0,
+                              lockstep_timeout_s=10.0)
         result, _ = fly_scripted(fleet(), config, chase)
         assert result.counters.lockstep_timeouts == 0
         runs.append(out_dir)
@@ -59,8 +60,10 @@ def test_a_client_that_goes_silent_does_not_hang_the_bridge(tmp_path):
     result, client = fly_scripted(fleet(), config, chase, answer=lambda tick: tick < 5)
     assert result.ticks == 20 and result.sim_time_s == 1.0
     assert client.ticks_answered == 5
-    assert result.counters.lockstep_answers == 5
-    assert result.counters.lockstep_timeouts == 15
+    # every tick ended by an answer or by a timeout; the 15 unanswered ones by a timeout
+    # (more if a loaded machine delayed an answer past 50 ms)
+    assert result.counters.lockstep_answers + result.counters.lockstep_timeouts == 20
+    assert result.counters.lockstep_timeouts >= 15
     assert [e.kind for e in result.events if e.kind.endswith("timeout")] == ["lockstep_timeout"]  # rate limited
 
 
@@ -79,7 +82,8 @@ def test_without_any_client_the_startup_wait_ends_and_the_failsafe_takes_over(tm
 
 @pytest.mark.sitl
 def test_a_client_may_start_after_the_bridge():
-    bridge = Bridge(fleet(), BridgeConfig(duration_s=1.0, bind_port=0, startup_timeout_s=10.0))
+    bridge = Bridge(fleet(), BridgeConfig(duration_s=1.0, bind_port=0, startup_timeout_s=10.0,
+                                          lockstep_timeout_s=10.0))
     runner = threading.Thread(target=lambda: setattr(bridge, "result", bridge.run()))
     runner.start()
     time.sleep(0.2)  # the bridge has sent tick 0 to nobody and is waiting

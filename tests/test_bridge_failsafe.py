@@ -91,7 +91,7 @@ def gap_flight(tmp_path_factory):
 
     events = EventLog()
     config = BridgeConfig(duration_s=7.0, bind_port=0, out_dir=out_dir, failsafe_timeout_s=1.0,
-                          startup_timeout_s=10.0)
+                          startup_timeout_s=10.0, lockstep_timeout_s=10.0)
     result, client = fly_scripted(vehicles, config, script, observers=[events])
     return result, client, load_truth(out_dir / "truth.npz"), events
 

@@ -56,7 +56,7 @@ def ground_station():
         Unicycle("one", airspeed_mps=40.0, altitude_m=300.0, envelope=envelope_for("c172p"), physics_dt_s=1 / 120),
         Unicycle("two", airspeed_mps=1.0, envelope=UNBOUNDED_UNICYCLE, physics_dt_s=0.01),
     ]
-    config = BridgeConfig(duration_s=2.0, bind_port=0, startup_timeout_s=10.0, failsafe_timeout_s=100.0,
+    config = BridgeConfig(duration_s=2.0, bind_port=0, startup_timeout_s=10.0, lockstep_timeout_s=10.0, failsafe_timeout_s=100.0,
                           outputs=(listener.getsockname(),))
     result, client = fly_scripted(vehicles, config, requests)
     heard = []
@@ -176,7 +176,7 @@ def test_a_mavutil_ground_station_connects():
 
     vehicles = [Unicycle("one", airspeed_mps=40.0, altitude_m=300.0, envelope=envelope_for("c172p"),
                          physics_dt_s=1 / 120)]
-    bridge = Bridge(vehicles, BridgeConfig(duration_s=3.0, clock="realtime", speedup=3.0, bind_port=0))
+    bridge = Bridge(vehicles, BridgeConfig(duration_s=600.0, clock="realtime", bind_port=0))
     runner = threading.Thread(target=bridge.run)
     runner.start()
     link = mavutil.mavlink_connection(f"udpout:127.0.0.1:{bridge.port}", source_system=255, dialect="common")
@@ -195,6 +195,7 @@ def test_a_mavutil_ground_station_connects():
         position = link.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=5)
         assert position is not None and position.relative_alt == 300_000
     finally:
+        bridge.stop()
         runner.join(30)
         link.close()
     assert not runner.is_alive()

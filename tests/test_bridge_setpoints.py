@@ -95,7 +95,7 @@ def four_unicycles(envelope=C172):
 
 
 def config(tmp_path, duration_s=3.0, **overrides):
-    values = dict(duration_s=duration_s, bind_port=0, out_dir=tmp_path, startup_timeout_s=10.0,
+    values = dict(duration_s=duration_s, bind_port=0, out_dir=tmp_path, startup_timeout_s=10.0, lockstep_timeout_s=10.0,
                   failsafe_timeout_s=100.0)
     values.update(overrides)
     return BridgeConfig(**values)

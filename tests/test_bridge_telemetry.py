@@ -53,7 +53,7 @@ def flight(tmp_path_factory):
     out_dir = tmp_path_factory.mktemp("telemetry")
     config = BridgeConfig(
         duration_s=DURATION_S, guidance_hz=GUIDANCE_HZ, telemetry_hz=TELEMETRY_HZ, bind_port=0,
-        out_dir=out_dir, startup_timeout_s=10.0,
+        out_dir=out_dir, startup_timeout_s=10.0, lockstep_timeout_s=10.0,
     )
     result, client = fly_scripted(fleet(), config, turning)
     return result, client, load_truth(out_dir / "truth.npz")
@@ -200,7 +200,7 @@ def test_bursts_fill_datagrams_below_1400_bytes():
     # eight systems: a full burst (tick 0) is about 3 kB, so it must be split
     envelope = envelope_for("c172p")
     vehicles = [Unicycle(f"v{i}", 10.0 * i, 0.0, 0.0, 40.0, 300.0, envelope, 1 / 120) for i in range(8)]
-    config = BridgeConfig(duration_s=1.0, bind_port=0, startup_timeout_s=10.0)
+    config = BridgeConfig(duration_s=1.0, bind_port=0, startup_timeout_s=10.0, lockstep_timeout_s=10.0)
     result, client = fly_scripted(vehicles, config)
     assert max(client.datagram_bytes) < 1400
     # the first datagram was filled until the next packet (at most 280 bytes) didn't fit
@@ -211,7 +211,7 @@ def test_bursts_fill_datagrams_below_1400_bytes():
 
 @pytest.mark.sitl
 def test_a_small_burst_is_one_datagram():
-    config = BridgeConfig(duration_s=2.0, bind_port=0, startup_timeout_s=10.0)
+    config = BridgeConfig(duration_s=2.0, bind_port=0, startup_timeout_s=10.0, lockstep_timeout_s=10.0)
     result, client = fly_scripted([Unicycle("solo", airspeed_mps=40.0)], config)
     # one datagram per burst: 40 ticks and the final state. (Tick 0's burst went out
     # before the client had spoken; the bridge re-sent it when the client's heartbeat came.)

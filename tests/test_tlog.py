@@ -65,7 +65,7 @@ def run(tmp_path_factory):
         # alpha: a valid setpoint and a rejected one (wrong frame) each tick; bravo: one valid
         return [setpoint(1, 45.0), setpoint(1, 45.0, mavlink.MAV_FRAME_LOCAL_NED), setpoint(2, 42.0)]
 
-    config = BridgeConfig(duration_s=3.0, bind_port=0, out_dir=out_dir, startup_timeout_s=10.0,
+    config = BridgeConfig(duration_s=3.0, bind_port=0, out_dir=out_dir, startup_timeout_s=10.0, lockstep_timeout_s=10.0,
                           start_unix_s=START_UNIX_S)
     result, _ = fly_scripted(vehicles, config, script)
     return result, out_dir

@@ -1,0 +1,133 @@
+"""Gains and protection settings of the inner-loop autopilot, per JSBSim model.
+
+The loops themselves live in ``aircraft/systems/formation_autopilot.xml``; the
+aircraft writes these numbers into its ``ap/gain/*`` and ``ap/limit/*`` properties after
+loading (converted to JSBSim's feet there). How they were chosen: docs/aircraft.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class AutopilotTuning:
+    """One aircraft's autopilot settings (SI; control deflections normalised to [-1, 1]).
+
+    Lateral: track_kp (rad of bank per rad/s of track-rate error), track_ki (rad of bank
+    per rad of accumulated track error), roll_kp (aileron per rad of bank error), roll_ki
+    (aileron per rad*s of bank error), roll_kd (aileron per rad/s of roll rate), beta_kp
+    (rudder per rad of sideslip), beta_ki (rudder per rad*s of sideslip), yaw_rate_kp
+    (rudder per rad/s of yaw rate beyond its coordinated-turn value).
+    Speed: speed_kp (throttle per m/s of airspeed error), speed_ki (throttle per m of
+    accumulated airspeed error), climb_throttle (throttle per m/s of climb-rate command,
+    the power a climb takes).
+    Vertical: altitude_kp (climb-rate command per metre of altitude error, 1/s), climb_kp
+    (rad of pitch per m/s of climb-rate error), climb_ki (rad of pitch per m of accumulated
+    climb-rate error), pitch_kp (elevator per rad of pitch error), pitch_ki (elevator per
+    rad*s of pitch error), pitch_kd (elevator per rad/s of pitch rate).
+    Integration bands (track_band_rad and roll_band_rad on the bank error,
+    speed_band_mps, climb_band_mps, pitch_band_rad): an integrator holds while its error
+    is outside its band, so large steps do not wind it up.
+    Protection, from the 1-g stall equivalent airspeed Vs (stall_equivalent_airspeed_mps,
+    from trim sweeps): bank is reduced so that Ve >= bank_stall_margin * Vs * sqrt(n), n
+    the load factor; the airspeed target never drops below floor_stall_margin * Vs (as
+    equivalent airspeed); below protect_stall_margin * Vs climbs turn into descents of
+    speed_protect_gain m/s per m/s of deficit, and likewise the other way above the
+    envelope's maximum airspeed plus high_speed_margin_mps. bank_margin_rad: the
+    autopilot's bank limit above the envelope's (whose clamp is the first limit).
+    alpha_protect_rad: the angle of attack the pitch command never asks beyond (and
+    alpha_bank_span_rad beyond it, the bank limit reaches zero). max_pitch_rad,
+    min_pitch_rad: pitch command limits.
+    """
+
+    track_kp: float
+    track_ki: float
+    roll_kp: float
+    roll_ki: float
+    roll_kd: float
+    beta_kp: float
+    beta_ki: float
+    yaw_rate_kp: float
+    speed_kp: float
+    speed_ki: float
+    climb_throttle: float
+    altitude_kp: float
+    climb_kp: float
+    climb_ki: float
+    pitch_kp: float
+    pitch_ki: float
+    pitch_kd: float
+    stall_equivalent_airspeed_mps: float
+    track_band_rad: float = 0.05
+    roll_band_rad: float = 0.1
+    speed_band_mps: float = 1.0
+    climb_band_mps: float = 1.0
+    pitch_band_rad: float = 0.05
+    bank_margin_rad: float = 0.087
+    bank_stall_margin: float = 1.1
+    floor_stall_margin: float = 1.15
+    protect_stall_margin: float = 1.08
+    high_speed_margin_mps: float = 3.0
+    speed_protect_gain: float = 1.0
+    alpha_protect_rad: float = 0.22
+    alpha_bank_span_rad: float = 0.06
+    max_pitch_rad: float = 0.35
+    min_pitch_rad: float = -0.3
+
+
+# Both models share the lateral gains: aileron and rudder effectiveness per normalised
+# deflection are close enough, and the loops were tuned on step responses at 35-60 m/s
+# (c172p) and 25-38 m/s (J3Cub) at 50-240 Hz physics (docs/aircraft.md).
+_LATERAL = dict(
+    track_kp=0.33,
+    track_ki=0.3,
+    track_band_rad=0.007,
+    roll_kp=6.0,
+    roll_ki=1.33,
+    roll_kd=2.25,
+    roll_band_rad=0.02,
+    beta_kp=6.75,
+    beta_ki=1.5,
+    yaw_rate_kp=2.25,
+)
+
+TUNINGS: dict[str, AutopilotTuning] = {
+    "c172p": AutopilotTuning(
+        **_LATERAL,
+        speed_kp=0.075,
+        speed_ki=0.01,
+        speed_band_mps=0.5,
+        climb_throttle=0.05,
+        altitude_kp=0.5,
+        climb_kp=0.0675,
+        climb_ki=0.03,
+        climb_band_mps=3.0,
+        pitch_kp=3.0,
+        pitch_ki=2.0,
+        pitch_kd=1.0,
+        stall_equivalent_airspeed_mps=24.07,
+    ),
+    "J3Cub": AutopilotTuning(
+        **_LATERAL,
+        speed_kp=0.15,
+        speed_ki=0.01,
+        speed_band_mps=0.5,
+        climb_throttle=0.15,
+        altitude_kp=0.5,
+        climb_kp=0.0675,
+        climb_ki=0.04,
+        climb_band_mps=3.0,
+        pitch_kp=4.5,
+        pitch_ki=3.0,
+        pitch_kd=1.0,
+        stall_equivalent_airspeed_mps=16.97,
+    ),
+}
+
+
+def tuning_for(model: str) -> AutopilotTuning:
+    """The autopilot settings of ``model``; KeyError for a model without a tuning."""
+    if model not in TUNINGS:
+        raise KeyError(f"no autopilot tuning for aircraft {model!r}; tuned: {', '.join(sorted(TUNINGS))}")
+    return TUNINGS[model]

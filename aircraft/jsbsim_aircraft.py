@@ -1,0 +1,304 @@
+"""A JSBSim fixed-wing aircraft behind the :class:`aircraft.vehicle.Vehicle` interface.
+
+The aircraft is one of the models shipped with the ``jsbsim`` package (``c172p`` by
+default, ``J3Cub``), trimmed in level still-air flight at construction, and flown by the
+inner-loop autopilot of ``aircraft/systems/formation_autopilot.xml``, which runs inside
+JSBSim at the physics rate. Python only writes three command properties when a command
+arrives and reads the state after each :meth:`JSBSimAircraft.advance`.
+
+Positions are in the NED frame tangent to the ellipsoid at the home point
+(:mod:`aircraft.local_frame`); altitude is above home, and home is ground level (the
+terrain elevation is the home altitude). JSBSim works in feet, knots and degrees: the
+conversions happen in this module only, at the property reads and writes.
+"""
+
+from __future__ import annotations
+
+import math
+
+from aircraft.autopilot_tuning import AutopilotTuning, tuning_for
+from aircraft.envelope import Envelope, envelope_for
+from aircraft.jsbsim_loader import new_fdm, trim_quietly
+from aircraft.local_frame import LocalFrame
+from aircraft.trim_sweep import mixture_for
+from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState, steps_for
+from guidance.se2 import wrap_angle
+
+FT_M = 0.3048  # metres per foot
+MIN_TRIM_HEIGHT_M = 20.0  # JSBSim's trim fails (or crashes) with the wheels near the ground
+
+
+class TrimError(ValueError):
+    """JSBSim could not trim the aircraft in level flight at the requested condition."""
+
+
+class JSBSimAircraft:
+    """A JSBSim aircraft flying (airspeed, turn rate, altitude) commands.
+
+    name: label of this vehicle. model: JSBSim model name with envelope data and an
+    autopilot tuning (``c172p``, ``J3Cub``). north_m, east_m: initial position about home,
+    m. heading_rad: initial heading from north toward east. airspeed_mps: initial true
+    airspeed, m/s, the trim condition. altitude_m: initial altitude above home, m.
+    physics_hz: JSBSim integration rate, Hz. home_lat_deg, home_lon_deg: home point,
+    degrees. home_alt_m: home (and terrain) height, m. envelope: the limits commands are
+    clamped to; by default the model's entry of ``aircraft/envelopes.toml``.
+
+    Raises TrimError when the aircraft cannot be trimmed at the initial condition, and
+    ValueError for non-finite or out-of-range arguments.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        model: str = "c172p",
+        north_m: float = 0.0,
+        east_m: float = 0.0,
+        heading_rad: float = 0.0,
+        airspeed_mps: float = 45.0,
+        altitude_m: float = 300.0,
+        physics_hz: float = 120.0,
+        home_lat_deg: float = 47.397742,
+        home_lon_deg: float = 8.545594,
+        home_alt_m: float = 488.0,
+        envelope: Envelope | None = None,
+    ) -> None:
+        for label, value in (
+            ("north_m", north_m),
+            ("east_m", east_m),
+            ("heading_rad", heading_rad),
+            ("airspeed_mps", airspeed_mps),
+            ("altitude_m", altitude_m),
+            ("physics_hz", physics_hz),
+        ):
+            if not math.isfinite(value):
+                raise ValueError(f"{label} must be finite, got {value!r}")
+        if not physics_hz > 0:
+            raise ValueError(f"physics_hz must be positive, got {physics_hz}")
+        self.name = name
+        self.model = model
+        self.envelope = envelope if envelope is not None else envelope_for(model)
+        self._tuning = tuning_for(model)
+        self._dt_s = 1.0 / physics_hz
+        self._frame = LocalFrame(home_lat_deg, home_lon_deg, home_alt_m)
+        self._steps = 0
+        self._fdm = new_fdm(model, self._dt_s)
+        try:
+            self._trim(north_m, east_m, heading_rad, airspeed_mps, altitude_m)
+        except BaseException:
+            self._fdm = None
+            raise
+        self._configure_autopilot(self._tuning)
+        self._flown = self.envelope.clamp(
+            airspeed_mps, 0.0, altitude_m, fallback=(airspeed_mps, 0.0, altitude_m)
+        )
+        self._write_command(self._flown)
+        self._engage()
+        self._state = self._read_state()
+
+    # -- set-up ---------------------------------------------------------------------
+
+    def _trim(self, north_m: float, east_m: float, heading_rad: float, airspeed_mps: float, altitude_m: float) -> None:
+        what = f"{self.model} at {airspeed_mps:g} m/s true airspeed, {altitude_m:g} m above home"
+        if altitude_m < MIN_TRIM_HEIGHT_M:
+            raise TrimError(f"cannot trim {what}: below the {MIN_TRIM_HEIGHT_M:g} m minimum trim height")
+        if airspeed_mps <= 0:
+            raise TrimError(f"cannot trim {what}: airspeed must be positive")
+        fdm = self._fdm
+        lat_rad, lon_rad, _ = self._frame.to_geodetic(north_m, east_m, altitude_m)
+        home_alt_m = self._frame.home_alt_m
+        fdm["ic/lat-geod-rad"] = lat_rad
+        fdm["ic/long-gc-rad"] = lon_rad
+        fdm["ic/terrain-elevation-ft"] = home_alt_m / FT_M
+        fdm["ic/h-sl-ft"] = (home_alt_m + altitude_m) / FT_M
+        fdm["ic/vt-fps"] = airspeed_mps / FT_M
+        fdm["ic/gamma-rad"] = 0.0
+        fdm["ic/phi-rad"] = 0.0
+        fdm["ic/psi-true-rad"] = self._frame.heading_to_local(lat_rad, lon_rad, heading_rad) % (2.0 * math.pi)
+        # Trim in still air: JSBSim's trim re-applies the IC wind; set_wind comes later.
+        fdm["atmosphere/wind-north-fps"] = 0.0
+        fdm["atmosphere/wind-east-fps"] = 0.0
+        fdm["atmosphere/wind-down-fps"] = 0.0
+        if not fdm.run_ic():
+            raise TrimError(f"cannot trim {what}: JSBSim rejected the initial conditions")
+        fdm["propulsion/set-running"] = -1  # start every engine
+        fdm["fcs/mixture-cmd-norm"] = mixture_for(fdm["atmosphere/sigma"])
+        ok, messages = trim_quietly(fdm)
+        if not ok:
+            detail = "; ".join(messages) if messages else "no trim solution"
+            raise TrimError(f"cannot trim {what}: {detail}")
+
+    def _configure_autopilot(self, tuning: AutopilotTuning) -> None:
+        fdm = self._fdm
+        env = self.envelope
+        max_bank_rad = env.max_bank_rad if env.max_bank_rad is not None else math.radians(60.0)
+        max_climb_mps = env.max_climb_rate_mps if env.max_climb_rate_mps is not None else 10.0
+        fdm["ap/limit/max-bank-rad"] = min(max_bank_rad + tuning.bank_margin_rad, math.radians(70.0))
+        fdm["ap/limit/max-climb-fps"] = max_climb_mps / FT_M
+        stall_eas_fps = tuning.stall_equivalent_airspeed_mps / FT_M
+        fdm["ap/limit/bank-reference-fps"] = tuning.bank_stall_margin * stall_eas_fps
+        fdm["ap/limit/floor-eas-fps"] = tuning.floor_stall_margin * stall_eas_fps
+        fdm["ap/limit/low-speed-eas-fps"] = tuning.protect_stall_margin * stall_eas_fps
+        fdm["ap/limit/high-speed-fps"] = (env.max_airspeed_mps + tuning.high_speed_margin_mps) / FT_M
+        fdm["ap/limit/alpha-protect-rad"] = tuning.alpha_protect_rad
+        fdm["ap/limit/alpha-bank-span-rad"] = tuning.alpha_bank_span_rad
+        fdm["ap/limit/max-pitch-rad"] = tuning.max_pitch_rad
+        fdm["ap/limit/min-pitch-rad"] = tuning.min_pitch_rad
+        fdm["ap/limit/track-band-rad"] = tuning.track_band_rad
+        fdm["ap/limit/roll-band-rad"] = tuning.roll_band_rad
+        fdm["ap/limit/speed-band-fps"] = tuning.speed_band_mps / FT_M
+        fdm["ap/limit/climb-band-fps"] = tuning.climb_band_mps / FT_M
+        fdm["ap/limit/pitch-band-rad"] = tuning.pitch_band_rad
+        # Gains per metre become gains per foot.
+        fdm["ap/gain/track-kp"] = tuning.track_kp
+        fdm["ap/gain/track-ki"] = tuning.track_ki
+        fdm["ap/gain/roll-kp"] = tuning.roll_kp
+        fdm["ap/gain/roll-ki"] = tuning.roll_ki
+        fdm["ap/gain/roll-kd"] = tuning.roll_kd
+        fdm["ap/gain/beta-kp"] = tuning.beta_kp
+        fdm["ap/gain/beta-ki"] = tuning.beta_ki
+        fdm["ap/gain/yaw-rate-kp"] = tuning.yaw_rate_kp
+        fdm["ap/gain/speed-kp"] = tuning.speed_kp * FT_M
+        fdm["ap/gain/speed-ki"] = tuning.speed_ki * FT_M
+        fdm["ap/gain/climb-throttle"] = tuning.climb_throttle * FT_M
+        fdm["ap/gain/altitude-kp"] = tuning.altitude_kp
+        fdm["ap/gain/climb-kp"] = tuning.climb_kp * FT_M
+        fdm["ap/gain/climb-ki"] = tuning.climb_ki * FT_M
+        fdm["ap/gain/pitch-kp"] = tuning.pitch_kp
+        fdm["ap/gain/pitch-ki"] = tuning.pitch_ki
+        fdm["ap/gain/pitch-kd"] = tuning.pitch_kd
+        fdm["ap/gain/speed-protect-kp"] = tuning.speed_protect_gain
+
+    def _engage(self) -> None:
+        fdm = self._fdm
+        # One step with the trimmed controls warms the rate estimates and evaluates the
+        # feed-forward tables; simulation time starts after it.
+        fdm.run()
+        # Preset the integrators with the trim's residual over the feed-forward, so the
+        # loops take over without a jump, and hand the elevator trim to the autopilot.
+        elevator_norm = fdm["fcs/elevator-cmd-norm"] + fdm["fcs/pitch-trim-cmd-norm"]
+        pitch_ff_rad = fdm["ap/ff/alpha-rad"] * math.cos(fdm["attitude/phi-rad"])
+        fdm["ap/elevator-correction-norm/initial-integrator-value"] = elevator_norm - fdm["ap/ff/elevator-norm"]
+        fdm["ap/pitch-correction-rad/initial-integrator-value"] = fdm["attitude/theta-rad"] - pitch_ff_rad
+        fdm["ap/throttle-correction-norm/initial-integrator-value"] = (
+            fdm["fcs/throttle-cmd-norm"] - fdm["ap/ff/throttle-norm"]
+        )
+        fdm["fcs/pitch-trim-cmd-norm"] = 0.0
+        fdm["ap/engaged"] = 1.0
+
+    # -- Vehicle interface ----------------------------------------------------------
+
+    @property
+    def physics_dt_s(self) -> float:
+        """The JSBSim integration step, s."""
+        return self._dt_s
+
+    @property
+    def state(self) -> VehicleState:
+        """The state after the last :meth:`advance` (or after trim)."""
+        return self._state
+
+    def command(self, request: VehicleCommand) -> FlownCommand:
+        """Clamp ``request`` into the envelope and hand it to the autopilot."""
+        self._check_open()
+        previous = (self._flown.airspeed_mps, self._flown.turn_rate_rps, self._flown.altitude_m)
+        self._flown = self.envelope.clamp(
+            request.airspeed_mps, request.turn_rate_rps, request.altitude_m, fallback=previous
+        )
+        self._write_command(self._flown)
+        return self._flown
+
+    def advance(self, duration_s: float) -> VehicleState:
+        """Fly ``duration_s`` seconds, rounded to whole physics steps; returns the new state."""
+        self._check_open()
+        steps = steps_for(duration_s, self._dt_s)
+        run = self._fdm.run
+        for _ in range(steps):
+            run()
+        self._steps += steps
+        self._state = self._read_state()
+        return self._state
+
+    def set_wind(self, north_mps: float, east_mps: float) -> None:
+        """Steady horizontal wind, m/s: the velocity of the air mass (where it blows to)."""
+        self._check_open()
+        if not (math.isfinite(north_mps) and math.isfinite(east_mps)):
+            raise ValueError(f"wind must be finite, got ({north_mps!r}, {east_mps!r})")
+        self._fdm["atmosphere/wind-north-fps"] = north_mps / FT_M
+        self._fdm["atmosphere/wind-east-fps"] = east_mps / FT_M
+
+    def close(self) -> None:
+        """Release the JSBSim instance; the vehicle cannot fly afterwards."""
+        self._fdm = None
+
+    # -- extras ---------------------------------------------------------------------
+
+    @property
+    def height_above_ground_m(self) -> float:
+        """Height of the aircraft's reference point above the terrain, m (≈ 0 after a crash)."""
+        self._check_open()
+        return self._fdm["position/h-agl-ft"] * FT_M
+
+    @property
+    def latitude_deg(self) -> float:
+        """Geodetic latitude, degrees."""
+        self._check_open()
+        return self._fdm["position/lat-geod-deg"]
+
+    @property
+    def longitude_deg(self) -> float:
+        """Longitude, degrees."""
+        self._check_open()
+        return self._fdm["position/long-gc-deg"]
+
+    @property
+    def altitude_msl_m(self) -> float:
+        """Height above sea level, m."""
+        self._check_open()
+        return self._fdm["position/h-sl-ft"] * FT_M
+
+    @property
+    def frame(self) -> LocalFrame:
+        """The local NED frame about home that positions are given in."""
+        return self._frame
+
+    # -- internals ------------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._fdm is None:
+            raise RuntimeError(f"aircraft {self.name!r} is closed")
+
+    def _write_command(self, flown: FlownCommand) -> None:
+        fdm = self._fdm
+        fdm["ap/airspeed-cmd-fps"] = flown.airspeed_mps / FT_M
+        fdm["ap/turn-rate-cmd-rps"] = flown.turn_rate_rps
+        fdm["ap/altitude-cmd-ft"] = (self._frame.home_alt_m + flown.altitude_m) / FT_M
+
+    def _read_state(self) -> VehicleState:
+        fdm = self._fdm
+        frame = self._frame
+        north_m, east_m, _ = frame.ned_from_ecef(
+            fdm["position/ecef-x-ft"] * FT_M, fdm["position/ecef-y-ft"] * FT_M, fdm["position/ecef-z-ft"] * FT_M
+        )
+        vn_mps, ve_mps, _ = frame.vector_from_ecef(
+            fdm["velocities/ecef-x-fps"] * FT_M, fdm["velocities/ecef-y-fps"] * FT_M, fdm["velocities/ecef-z-fps"] * FT_M
+        )
+        heading_rad = frame.heading_from_local(
+            fdm["position/lat-geod-rad"], fdm["position/long-gc-rad"], fdm["attitude/psi-rad"]
+        )
+        return VehicleState(
+            time_s=self._steps * self._dt_s,
+            north_m=north_m,
+            east_m=east_m,
+            altitude_m=fdm["position/h-sl-ft"] * FT_M - frame.home_alt_m,
+            heading_rad=wrap_angle(heading_rad),
+            airspeed_mps=fdm["velocities/vtrue-fps"] * FT_M,
+            ground_speed_mps=math.hypot(vn_mps, ve_mps),
+            course_rad=math.atan2(ve_mps, vn_mps),
+            turn_rate_rps=fdm["ap/track-rate-rps"],
+            velocity_north_mps=vn_mps,
+            velocity_east_mps=ve_mps,
+            climb_rate_mps=fdm["velocities/h-dot-fps"] * FT_M,
+            bank_rad=fdm["attitude/phi-rad"],
+            angle_of_attack_rad=fdm["aero/alpha-rad"],
+            flown=self._flown,
+        )

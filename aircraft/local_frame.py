@@ -1,0 +1,158 @@
+"""The local NED frame about a home point, on the WGS84 ellipsoid.
+
+North and east are coordinates in the plane tangent to the ellipsoid at home (an
+Earth-fixed Cartesian frame, so horizontal distances and bearings from home are exact to
+well under a centimetre over 10 km). Altitude is the height above the ellipsoid minus
+the home height, not minus the tangent-plane down coordinate: 10 km from home the plane
+lies 7.8 m above the ground, and aircraft fly heights, not planes. Velocities and headings
+given in the NED frame at the aircraft are rotated into the home frame, so that the
+position's rate of change is the velocity exactly.
+
+All angles in radians unless a name says ``_deg``; lengths in metres.
+"""
+
+from __future__ import annotations
+
+import math
+
+WGS84_SEMI_MAJOR_AXIS_M = 6378137.0
+WGS84_FLATTENING = 1.0 / 298.257223563
+WGS84_ECCENTRICITY_SQ = WGS84_FLATTENING * (2.0 - WGS84_FLATTENING)
+
+Vector3 = tuple[float, float, float]
+
+
+def geodetic_to_ecef(lat_rad: float, lon_rad: float, height_m: float) -> Vector3:
+    """Earth-centred Earth-fixed position, m, of a geodetic latitude, longitude and height."""
+    sin_lat, cos_lat = math.sin(lat_rad), math.cos(lat_rad)
+    prime_vertical_m = WGS84_SEMI_MAJOR_AXIS_M / math.sqrt(1.0 - WGS84_ECCENTRICITY_SQ * sin_lat * sin_lat)
+    r_m = (prime_vertical_m + height_m) * cos_lat
+    return (
+        r_m * math.cos(lon_rad),
+        r_m * math.sin(lon_rad),
+        (prime_vertical_m * (1.0 - WGS84_ECCENTRICITY_SQ) + height_m) * sin_lat,
+    )
+
+
+def ecef_to_geodetic(x_m: float, y_m: float, z_m: float) -> Vector3:
+    """Geodetic (latitude rad, longitude rad, height m) of an ECEF position, m.
+
+    Fixed-point iteration on the latitude; converges to below 1e-12 rad in a few steps
+    anywhere near the surface.
+    """
+    lon_rad = math.atan2(y_m, x_m)
+    p_m = math.hypot(x_m, y_m)
+    lat_rad = math.atan2(z_m, p_m * (1.0 - WGS84_ECCENTRICITY_SQ))
+    height_m = 0.0
+    for _ in range(8):
+        sin_lat = math.sin(lat_rad)
+        prime_vertical_m = WGS84_SEMI_MAJOR_AXIS_M / math.sqrt(1.0 - WGS84_ECCENTRICITY_SQ * sin_lat * sin_lat)
+        height_m = p_m / math.cos(lat_rad) - prime_vertical_m
+        lat_next = math.atan2(z_m, p_m * (1.0 - WGS84_ECCENTRICITY_SQ * prime_vertical_m / (prime_vertical_m + height_m)))
+        if abs(lat_next - lat_rad) < 1e-14:
+            lat_rad = lat_next
+            break
+        lat_rad = lat_next
+    return lat_rad, lon_rad, height_m
+
+
+def ecef_to_ned_rotation(lat_rad: float, lon_rad: float) -> tuple[Vector3, Vector3, Vector3]:
+    """Rows of the rotation taking ECEF vectors to NED vectors at (lat, lon)."""
+    sin_lat, cos_lat = math.sin(lat_rad), math.cos(lat_rad)
+    sin_lon, cos_lon = math.sin(lon_rad), math.cos(lon_rad)
+    return (
+        (-sin_lat * cos_lon, -sin_lat * sin_lon, cos_lat),
+        (-sin_lon, cos_lon, 0.0),
+        (-cos_lat * cos_lon, -cos_lat * sin_lon, -sin_lat),
+    )
+
+
+def _apply(rows: tuple[Vector3, Vector3, Vector3], v: Vector3) -> Vector3:
+    return (
+        rows[0][0] * v[0] + rows[0][1] * v[1] + rows[0][2] * v[2],
+        rows[1][0] * v[0] + rows[1][1] * v[1] + rows[1][2] * v[2],
+        rows[2][0] * v[0] + rows[2][1] * v[1] + rows[2][2] * v[2],
+    )
+
+
+def _apply_transposed(rows: tuple[Vector3, Vector3, Vector3], v: Vector3) -> Vector3:
+    return (
+        rows[0][0] * v[0] + rows[1][0] * v[1] + rows[2][0] * v[2],
+        rows[0][1] * v[0] + rows[1][1] * v[1] + rows[2][1] * v[2],
+        rows[0][2] * v[0] + rows[1][2] * v[1] + rows[2][2] * v[2],
+    )
+
+
+class LocalFrame:
+    """The NED frame tangent to the WGS84 ellipsoid at a home point (lat, lon in degrees,
+    height in metres above the ellipsoid)."""
+
+    def __init__(self, home_lat_deg: float, home_lon_deg: float, home_alt_m: float) -> None:
+        for name, value in (("home_lat_deg", home_lat_deg), ("home_lon_deg", home_lon_deg), ("home_alt_m", home_alt_m)):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+        if not -90.0 < home_lat_deg < 90.0:
+            raise ValueError(f"home_lat_deg must lie strictly between -90 and 90, got {home_lat_deg}")
+        self.home_lat_rad = math.radians(home_lat_deg)
+        self.home_lon_rad = math.radians(home_lon_deg)
+        self.home_alt_m = float(home_alt_m)
+        self._home_ecef = geodetic_to_ecef(self.home_lat_rad, self.home_lon_rad, self.home_alt_m)
+        self._to_home_ned = ecef_to_ned_rotation(self.home_lat_rad, self.home_lon_rad)
+
+    def ned_from_ecef(self, x_m: float, y_m: float, z_m: float) -> Vector3:
+        """Tangent-plane (north, east, down), m, of an ECEF position."""
+        h = self._home_ecef
+        return _apply(self._to_home_ned, (x_m - h[0], y_m - h[1], z_m - h[2]))
+
+    def vector_from_ecef(self, x: float, y: float, z: float) -> Vector3:
+        """An ECEF vector (velocity, direction) in home NED axes."""
+        return _apply(self._to_home_ned, (x, y, z))
+
+    def vector_from_local_ned(self, lat_rad: float, lon_rad: float, v: Vector3) -> Vector3:
+        """A vector given in the NED axes at (lat, lon), in home NED axes."""
+        return _apply(self._to_home_ned, _apply_transposed(ecef_to_ned_rotation(lat_rad, lon_rad), v))
+
+    def heading_from_local(self, lat_rad: float, lon_rad: float, heading_rad: float) -> float:
+        """A heading measured from local north at (lat, lon), measured from home north.
+
+        The two differ by the convergence of the meridians, about 1 mrad 10 km east or
+        west of home at mid latitudes.
+        """
+        n, e, _ = self.vector_from_local_ned(lat_rad, lon_rad, (math.cos(heading_rad), math.sin(heading_rad), 0.0))
+        return math.atan2(e, n)
+
+    def heading_to_local(self, lat_rad: float, lon_rad: float, heading_rad: float) -> float:
+        """Inverse of :meth:`heading_from_local`."""
+        rows = ecef_to_ned_rotation(lat_rad, lon_rad)
+        home_dir = _apply_transposed(self._to_home_ned, (math.cos(heading_rad), math.sin(heading_rad), 0.0))
+        n, e, _ = _apply(rows, home_dir)
+        return math.atan2(e, n)
+
+    def from_geodetic(self, lat_rad: float, lon_rad: float, height_m: float) -> Vector3:
+        """(north m, east m, altitude above home m) of a geodetic position."""
+        n, e, _ = self.ned_from_ecef(*geodetic_to_ecef(lat_rad, lon_rad, height_m))
+        return n, e, height_m - self.home_alt_m
+
+    def to_geodetic(self, north_m: float, east_m: float, altitude_m: float) -> Vector3:
+        """(latitude rad, longitude rad, height above the ellipsoid m) of the point at
+        tangent-plane north and east and altitude above home; inverse of :meth:`from_geodetic`.
+
+        Starts from the tangent-plane point and corrects latitude and longitude with the
+        local radii of curvature until the horizontal residual is below a micrometre.
+        """
+        height_m = self.home_alt_m + altitude_m
+        h = self._home_ecef
+        dx, dy, dz = _apply_transposed(self._to_home_ned, (north_m, east_m, -altitude_m))
+        lat_rad, lon_rad, _ = ecef_to_geodetic(h[0] + dx, h[1] + dy, h[2] + dz)
+        for _ in range(20):
+            n, e, _ = self.from_geodetic(lat_rad, lon_rad, height_m)
+            north_err_m, east_err_m = north_m - n, east_m - e
+            if abs(north_err_m) < 1e-6 and abs(east_err_m) < 1e-6:
+                break
+            sin_lat = math.sin(lat_rad)
+            w = math.sqrt(1.0 - WGS84_ECCENTRICITY_SQ * sin_lat * sin_lat)
+            meridian_m = WGS84_SEMI_MAJOR_AXIS_M * (1.0 - WGS84_ECCENTRICITY_SQ) / (w * w * w) + height_m
+            prime_vertical_m = WGS84_SEMI_MAJOR_AXIS_M / w + height_m
+            lat_rad += north_err_m / meridian_m
+            lon_rad += east_err_m / (prime_vertical_m * math.cos(lat_rad))
+        return lat_rad, lon_rad, height_m

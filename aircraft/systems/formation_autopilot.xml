@@ -1,0 +1,580 @@
+<?xml version="1.0"?>
+<!--
+  Inner-loop autopilot of the formation toolkit: flies (true airspeed, air-relative
+  track rate, altitude) commands. aircraft/jsbsim_loader.py attaches it to the model
+  together with the model's feed-forward tables (<model>_feedforward.xml, loaded first),
+  so the loops run inside JSBSim at the physics rate and Python only writes the
+  ap/*-cmd-* properties at the guidance rate. JSBSim units inside: ft, ft/s, rad, s.
+
+  Inputs (written by aircraft/jsbsim_aircraft.py):
+    ap/airspeed-cmd-fps    true airspeed command
+    ap/turn-rate-cmd-rps   air-relative track rate command, positive to the right
+    ap/altitude-cmd-ft     altitude command above sea level (position/h-sl-ft)
+    ap/engaged             1 once the aircraft is trimmed; the control channels do not
+                           run while it is 0 (trim must see the bare aircraft)
+  Limits and gains (ap/limit/*, ap/gain/*) are set per aircraft after loading
+  (aircraft/autopilot_tuning.py); the values below are placeholders. The integrators
+  are preset from the trim through their initial-integrator-value properties.
+
+  Loops (each feed-forward plus a feedback correction):
+    lateral   bank = atan(v omega / g) + PI(track-rate error), limited; aileron from
+              bank error (PI) with roll-rate damping; rudder nulls sideslip (PI) and damps
+              yaw rate about its coordinated-turn value.
+    speed     throttle = table(Ve, h) + k * climb-rate command + PI(airspeed error).
+    vertical  climb-rate command = k * altitude error, limited, and turned into a
+              descent (ascent) when the airspeed falls below (rises above) its band;
+              pitch = alpha_table * cos(phi) + climb angle + PI(climb-rate error);
+              elevator = table + PI(pitch error) with pitch-rate damping.
+  Integrators only run while their error is small (conditional integration) and the
+  output they feed is not at a limit, so large steps do not wind them up.
+
+  Outputs: fcs/aileron-cmd-norm, fcs/rudder-cmd-norm, fcs/throttle-cmd-norm,
+  fcs/elevator-cmd-norm (the aircraft's fcs/pitch-trim-cmd-norm is zeroed on engagement).
+  Diagnostics: ap/track-rate-rps (measured air-relative track rate), ap/bank-cmd-rad,
+  ap/bank-limit-rad, ap/climb-rate-cmd-fps, ap/pitch-cmd-rad.
+-->
+<system name="formation-autopilot">
+
+  <property value="0"> ap/engaged </property>
+  <property value="0"> ap/airspeed-cmd-fps </property>
+  <property value="0"> ap/turn-rate-cmd-rps </property>
+  <property value="0"> ap/altitude-cmd-ft </property>
+
+  <property value="0.785"> ap/limit/max-bank-rad </property>
+  <property value="10.0"> ap/limit/max-climb-fps </property>
+  <property value="80.0"> ap/limit/bank-reference-fps </property>
+  <property value="90.0"> ap/limit/low-speed-eas-fps </property>
+  <property value="90.0"> ap/limit/floor-eas-fps </property>
+  <property value="200.0"> ap/limit/high-speed-fps </property>
+  <property value="0.2"> ap/limit/alpha-protect-rad </property>
+  <property value="0.06"> ap/limit/alpha-bank-span-rad </property>
+  <property value="0.35"> ap/limit/max-pitch-rad </property>
+  <property value="-0.3"> ap/limit/min-pitch-rad </property>
+  <property value="0.05"> ap/limit/track-band-rad </property>
+  <property value="0.1"> ap/limit/roll-band-rad </property>
+  <property value="3.0"> ap/limit/speed-band-fps </property>
+  <property value="3.0"> ap/limit/climb-band-fps </property>
+  <property value="0.05"> ap/limit/pitch-band-rad </property>
+
+  <property value="0.5"> ap/gain/track-kp </property>
+  <property value="0.5"> ap/gain/track-ki </property>
+  <property value="2.0"> ap/gain/roll-kp </property>
+  <property value="0.5"> ap/gain/roll-ki </property>
+  <property value="0.5"> ap/gain/roll-kd </property>
+  <property value="1.0"> ap/gain/beta-kp </property>
+  <property value="0.5"> ap/gain/beta-ki </property>
+  <property value="1.0"> ap/gain/yaw-rate-kp </property>
+  <property value="0.015"> ap/gain/speed-kp </property>
+  <property value="0.003"> ap/gain/speed-ki </property>
+  <property value="0.015"> ap/gain/climb-throttle </property>
+  <property value="0.2"> ap/gain/altitude-kp </property>
+  <property value="0.01"> ap/gain/climb-kp </property>
+  <property value="0.005"> ap/gain/climb-ki </property>
+  <property value="3.0"> ap/gain/pitch-kp </property>
+  <property value="1.0"> ap/gain/pitch-ki </property>
+  <property value="1.0"> ap/gain/pitch-kd </property>
+  <property value="1.0"> ap/gain/speed-protect-kp </property>
+
+  <!-- Integrator hold flags, computed after the integrators that read them. -->
+  <property value="0"> ap/track-hold </property>
+  <property value="0"> ap/throttle-hold </property>
+  <property value="0"> ap/climb-hold </property>
+
+  <!-- Constant fuel-air ratio: leaning the mixture with the density ratio keeps the
+       engines' power at altitude (full rich, the bundled models cannot hold level
+       flight 2000 m above a 500 m home). Runs always, so trim sees it too. -->
+  <channel name="ap-mixture">
+    <pure_gain name="ap/mixture-cmd-norm">
+      <input> atmosphere/sigma </input>
+      <gain> 1.0 </gain>
+      <clipto>
+        <min> 0.5 </min>
+        <max> 1.0 </max>
+      </clipto>
+      <output> fcs/mixture-cmd-norm </output>
+    </pure_gain>
+  </channel>
+
+  <!-- Always runs, also before engagement, so its one-step memory is warm when the
+       control channels start. -->
+  <channel name="ap-measure">
+    <!-- Ground acceleration by finite difference of the ground velocity; in a steady
+         wind it is also the acceleration of the air-relative velocity. -->
+    <pid name="ap/accel-north-fps2">
+      <input> velocities/v-north-fps </input>
+      <kp> 0 </kp>
+      <ki> 0 </ki>
+      <kd> 1 </kd>
+    </pid>
+    <pid name="ap/accel-east-fps2">
+      <input> velocities/v-east-fps </input>
+      <kp> 0 </kp>
+      <ki> 0 </ki>
+      <kd> 1 </kd>
+    </pid>
+    <summer name="ap/air-north-fps">
+      <input> velocities/v-north-fps </input>
+      <input> -atmosphere/total-wind-north-fps </input>
+    </summer>
+    <summer name="ap/air-east-fps">
+      <input> velocities/v-east-fps </input>
+      <input> -atmosphere/total-wind-east-fps </input>
+    </summer>
+    <!-- Rate of the horizontal air-relative track angle, (v_n a_e - v_e a_n) / |v_h|^2.
+         Not the yaw rate, which overshoots at bank entry (Dutch roll). -->
+    <fcs_function name="ap/track-rate-rps">
+      <function>
+        <quotient>
+          <difference>
+            <product>
+              <property> ap/air-north-fps </property>
+              <property> ap/accel-east-fps2 </property>
+            </product>
+            <product>
+              <property> ap/air-east-fps </property>
+              <property> ap/accel-north-fps2 </property>
+            </product>
+          </difference>
+          <max>
+            <sum>
+              <product>
+                <property> ap/air-north-fps </property>
+                <property> ap/air-north-fps </property>
+              </product>
+              <product>
+                <property> ap/air-east-fps </property>
+                <property> ap/air-east-fps </property>
+              </product>
+            </sum>
+            <value> 1.0 </value>
+          </max>
+        </quotient>
+      </function>
+    </fcs_function>
+  </channel>
+
+  <channel name="ap-lateral" execute="ap/engaged">
+    <!-- Coordinated level turn: tan(phi) = v omega / g. -->
+    <fcs_function name="ap/bank-ff-rad">
+      <function>
+        <atan>
+          <quotient>
+            <product>
+              <property> velocities/vtrue-fps </property>
+              <property> ap/turn-rate-cmd-rps </property>
+            </product>
+            <value> 32.174 </value>
+          </quotient>
+        </atan>
+      </function>
+    </fcs_function>
+
+    <!-- Second line of defence behind the envelope clamp: the bank limit, reduced at
+         low speed so the load factor 1/cos(phi) stays below (Ve / Ve_ref)^2, Ve_ref being
+         the 1-g stall equivalent airspeed times a margin; wings level below Ve_ref. -->
+    <fcs_function name="ap/bank-limit-rad">
+      <function>
+        <product>
+        <!-- Wings level as the angle of attack goes from the protection value to
+             alpha-bank-span beyond it: a stalling wing needs its lift vertical. -->
+        <max>
+          <value> 0.0 </value>
+          <min>
+            <value> 1.0 </value>
+            <quotient>
+              <difference>
+                <sum>
+                  <property> ap/limit/alpha-protect-rad </property>
+                  <property> ap/limit/alpha-bank-span-rad </property>
+                </sum>
+                <property> aero/alpha-rad </property>
+              </difference>
+              <property> ap/limit/alpha-bank-span-rad </property>
+            </quotient>
+          </min>
+        </max>
+        <min>
+          <property> ap/limit/max-bank-rad </property>
+          <acos>
+            <min>
+              <value> 1.0 </value>
+              <pow>
+                <quotient>
+                  <property> ap/limit/bank-reference-fps </property>
+                  <max>
+                    <property> velocities/ve-fps </property>
+                    <value> 1.0 </value>
+                  </max>
+                </quotient>
+                <value> 2.0 </value>
+              </pow>
+            </min>
+          </acos>
+        </min>
+        </product>
+      </function>
+    </fcs_function>
+
+    <summer name="ap/track-rate-error-rps">
+      <input> ap/turn-rate-cmd-rps </input>
+      <input> -ap/track-rate-rps </input>
+    </summer>
+
+    <pid name="ap/track-rate-correction-rad">
+      <input> ap/track-rate-error-rps </input>
+      <kp> ap/gain/track-kp </kp>
+      <ki> ap/gain/track-ki </ki>
+      <kd> 0 </kd>
+      <trigger> ap/track-hold </trigger>
+      <clipto>
+        <min> -0.3 </min>
+        <max> 0.3 </max>
+      </clipto>
+    </pid>
+
+    <summer name="ap/bank-request-rad">
+      <input> ap/bank-ff-rad </input>
+      <input> ap/track-rate-correction-rad </input>
+    </summer>
+
+    <pure_gain name="ap/bank-cmd-rad">
+      <input> ap/bank-request-rad </input>
+      <gain> 1.0 </gain>
+      <clipto>
+        <min> -ap/bank-limit-rad </min>
+        <max> ap/bank-limit-rad </max>
+      </clipto>
+    </pure_gain>
+
+    <summer name="ap/bank-error-rad">
+      <input> ap/bank-cmd-rad </input>
+      <input> -attitude/phi-rad </input>
+    </summer>
+
+    <!-- The track-rate integral waits while the bank is still settling (its error then
+         reflects the roll transient, not a model error) or is at its limit. -->
+    <fcs_function name="ap/track-hold">
+      <function>
+        <or>
+          <gt>
+            <abs> <property> ap/bank-request-rad </property> </abs>
+            <property> ap/bank-limit-rad </property>
+          </gt>
+          <gt>
+            <abs> <property> ap/bank-error-rad </property> </abs>
+            <property> ap/limit/track-band-rad </property>
+          </gt>
+        </or>
+      </function>
+    </fcs_function>
+
+    <fcs_function name="ap/roll-hold">
+      <function>
+        <gt>
+          <abs> <property> ap/bank-error-rad </property> </abs>
+          <property> ap/limit/roll-band-rad </property>
+        </gt>
+      </function>
+    </fcs_function>
+
+    <!-- Aileron: PI on bank error, damping on the Euler roll rate (zero in a steady
+         turn, unlike the body rate p). The integral trims out engine torque. -->
+    <pid name="ap/aileron-cmd-norm">
+      <input> ap/bank-error-rad </input>
+      <kp> ap/gain/roll-kp </kp>
+      <ki> ap/gain/roll-ki </ki>
+      <kd> -ap/gain/roll-kd </kd>
+      <pvdot> velocities/phidot-rad_sec </pvdot>
+      <trigger> ap/roll-hold </trigger>
+      <clipto>
+        <min> -1 </min>
+        <max> 1 </max>
+      </clipto>
+      <output> fcs/aileron-cmd-norm </output>
+    </pid>
+
+    <!-- Rudder: null the sideslip and damp the yaw rate about its coordinated-turn
+         value g sin(phi) cos(theta) / v. Positive rudder yaws the nose left. -->
+    <fcs_function name="ap/yaw-rate-error-rps">
+      <function>
+        <difference>
+          <property> velocities/r-rad_sec </property>
+          <quotient>
+            <product>
+              <value> 32.174 </value>
+              <sin> <property> attitude/phi-rad </property> </sin>
+              <cos> <property> attitude/theta-rad </property> </cos>
+            </product>
+            <max>
+              <property> velocities/vtrue-fps </property>
+              <value> 1.0 </value>
+            </max>
+          </quotient>
+        </difference>
+      </function>
+    </fcs_function>
+
+    <pid name="ap/rudder-beta-norm">
+      <input> aero/beta-rad </input>
+      <kp> -ap/gain/beta-kp </kp>
+      <ki> -ap/gain/beta-ki </ki>
+      <kd> 0 </kd>
+      <clipto>
+        <min> -0.5 </min>
+        <max> 0.5 </max>
+      </clipto>
+    </pid>
+
+    <pure_gain name="ap/yaw-damper-norm">
+      <input> ap/yaw-rate-error-rps </input>
+      <gain> ap/gain/yaw-rate-kp </gain>
+    </pure_gain>
+
+    <summer name="ap/rudder-cmd-norm">
+      <input> ap/rudder-beta-norm </input>
+      <input> ap/yaw-damper-norm </input>
+      <clipto>
+        <min> -1 </min>
+        <max> 1 </max>
+      </clipto>
+      <output> fcs/rudder-cmd-norm </output>
+    </summer>
+  </channel>
+
+  <channel name="ap-vertical" execute="ap/engaged">
+    <fcs_function name="ap/climb-rate-request-fps">
+      <function>
+        <product>
+          <property> ap/gain/altitude-kp </property>
+          <difference>
+            <property> ap/altitude-cmd-ft </property>
+            <property> position/h-sl-ft </property>
+          </difference>
+        </product>
+      </function>
+      <clipto>
+        <min> -ap/limit/max-climb-fps </min>
+        <max> ap/limit/max-climb-fps </max>
+      </clipto>
+    </fcs_function>
+
+    <!-- Speed protection: below the low-speed threshold (equivalent airspeed, so it
+         follows the stall speed with altitude) a climb command becomes a descent that
+         trades height for airspeed; above the high-speed threshold, the reverse. -->
+    <fcs_function name="ap/climb-rate-cmd-fps">
+      <function>
+        <max>
+          <min>
+            <property> ap/climb-rate-request-fps </property>
+            <product>
+              <property> ap/gain/speed-protect-kp </property>
+              <difference>
+                <property> velocities/ve-fps </property>
+                <property> ap/limit/low-speed-eas-fps </property>
+              </difference>
+            </product>
+          </min>
+          <product>
+            <property> ap/gain/speed-protect-kp </property>
+            <difference>
+              <property> velocities/vtrue-fps </property>
+              <property> ap/limit/high-speed-fps </property>
+            </difference>
+          </product>
+        </max>
+      </function>
+    </fcs_function>
+
+    <summer name="ap/climb-rate-error-fps">
+      <input> ap/climb-rate-cmd-fps </input>
+      <input> -velocities/h-dot-fps </input>
+    </summer>
+
+    <pid name="ap/pitch-correction-rad">
+      <input> ap/climb-rate-error-fps </input>
+      <kp> ap/gain/climb-kp </kp>
+      <ki> ap/gain/climb-ki </ki>
+      <kd> 0 </kd>
+      <trigger> ap/climb-hold </trigger>
+      <clipto>
+        <min> -0.3 </min>
+        <max> 0.3 </max>
+      </clipto>
+    </pid>
+
+    <!-- Level-flight pitch in a turn is alpha cos(phi); a climb adds its path angle. -->
+    <fcs_function name="ap/pitch-request-rad">
+      <function>
+        <sum>
+          <product>
+            <property> ap/ff/alpha-rad </property>
+            <cos> <property> attitude/phi-rad </property> </cos>
+          </product>
+          <quotient>
+            <property> ap/climb-rate-cmd-fps </property>
+            <max>
+              <property> velocities/vtrue-fps </property>
+              <value> 1.0 </value>
+            </max>
+          </quotient>
+          <property> ap/pitch-correction-rad </property>
+        </sum>
+      </function>
+    </fcs_function>
+
+    <!-- Angle-of-attack protection: no pitch command above the attitude that would put
+         the wing at alpha-protect on the present flight path (the attitude change that
+         raises alpha is divided by cos(phi) in a bank). Takes precedence over the
+         minimum pitch, so a stalled wing is always unloaded. -->
+    <fcs_function name="ap/alpha-pitch-max-rad">
+      <function>
+        <sum>
+          <property> attitude/theta-rad </property>
+          <product>
+            <difference>
+              <property> ap/limit/alpha-protect-rad </property>
+              <property> aero/alpha-rad </property>
+            </difference>
+            <cos> <property> attitude/phi-rad </property> </cos>
+          </product>
+        </sum>
+      </function>
+    </fcs_function>
+
+    <fcs_function name="ap/pitch-cmd-rad">
+      <function>
+        <min>
+          <property> ap/alpha-pitch-max-rad </property>
+          <max>
+            <property> ap/limit/min-pitch-rad </property>
+            <min>
+              <property> ap/limit/max-pitch-rad </property>
+              <property> ap/pitch-request-rad </property>
+            </min>
+          </max>
+        </min>
+      </function>
+    </fcs_function>
+
+    <fcs_function name="ap/climb-hold">
+      <function>
+        <or>
+          <gt>
+            <abs> <property> ap/climb-rate-error-fps </property> </abs>
+            <property> ap/limit/climb-band-fps </property>
+          </gt>
+          <gt> <property> ap/pitch-request-rad </property> <property> ap/limit/max-pitch-rad </property> </gt>
+          <gt> <property> ap/pitch-request-rad </property> <property> ap/alpha-pitch-max-rad </property> </gt>
+          <lt> <property> ap/pitch-request-rad </property> <property> ap/limit/min-pitch-rad </property> </lt>
+        </or>
+      </function>
+    </fcs_function>
+
+    <summer name="ap/pitch-error-rad">
+      <input> ap/pitch-cmd-rad </input>
+      <input> -attitude/theta-rad </input>
+    </summer>
+
+    <fcs_function name="ap/pitch-hold">
+      <function>
+        <gt>
+          <abs> <property> ap/pitch-error-rad </property> </abs>
+          <property> ap/limit/pitch-band-rad </property>
+        </gt>
+      </function>
+    </fcs_function>
+
+    <!-- Positive elevator pitches the nose down, hence the signs. -->
+    <pid name="ap/elevator-correction-norm">
+      <input> ap/pitch-error-rad </input>
+      <kp> -ap/gain/pitch-kp </kp>
+      <ki> -ap/gain/pitch-ki </ki>
+      <kd> ap/gain/pitch-kd </kd>
+      <pvdot> velocities/thetadot-rad_sec </pvdot>
+      <trigger> ap/pitch-hold </trigger>
+    </pid>
+
+    <summer name="ap/elevator-cmd-norm">
+      <input> ap/ff/elevator-norm </input>
+      <input> ap/elevator-correction-norm </input>
+      <clipto>
+        <min> -1 </min>
+        <max> 1 </max>
+      </clipto>
+      <output> fcs/elevator-cmd-norm </output>
+    </summer>
+  </channel>
+
+  <channel name="ap-speed" execute="ap/engaged">
+    <!-- The airspeed flown never goes below a floor in equivalent airspeed: at altitude
+         the true stall speed rises above the envelope's sea-level-ish numbers. -->
+    <fcs_function name="ap/airspeed-target-fps">
+      <function>
+        <max>
+          <property> ap/airspeed-cmd-fps </property>
+          <quotient>
+            <property> ap/limit/floor-eas-fps </property>
+            <sqrt> <property> atmosphere/sigma </property> </sqrt>
+          </quotient>
+        </max>
+      </function>
+    </fcs_function>
+
+    <summer name="ap/airspeed-error-fps">
+      <input> ap/airspeed-target-fps </input>
+      <input> -velocities/vtrue-fps </input>
+    </summer>
+
+    <pid name="ap/throttle-correction-norm">
+      <input> ap/airspeed-error-fps </input>
+      <kp> ap/gain/speed-kp </kp>
+      <ki> ap/gain/speed-ki </ki>
+      <kd> 0 </kd>
+      <trigger> ap/throttle-hold </trigger>
+    </pid>
+
+    <fcs_function name="ap/throttle-request-norm">
+      <function>
+        <sum>
+          <property> ap/ff/throttle-norm </property>
+          <product>
+            <property> ap/gain/climb-throttle </property>
+            <property> ap/climb-rate-cmd-fps </property>
+          </product>
+          <property> ap/throttle-correction-norm </property>
+        </sum>
+      </function>
+    </fcs_function>
+
+    <!-- Hold the integral for large errors and while the throttle is at a stop with the
+         error pushing further into it. -->
+    <fcs_function name="ap/throttle-hold">
+      <function>
+        <or>
+          <gt>
+            <abs> <property> ap/airspeed-error-fps </property> </abs>
+            <property> ap/limit/speed-band-fps </property>
+          </gt>
+          <and>
+            <gt> <property> ap/throttle-request-norm </property> <value> 1.0 </value> </gt>
+            <gt> <property> ap/airspeed-error-fps </property> <value> 0.0 </value> </gt>
+          </and>
+          <and>
+            <lt> <property> ap/throttle-request-norm </property> <value> 0.0 </value> </lt>
+            <lt> <property> ap/airspeed-error-fps </property> <value> 0.0 </value> </lt>
+          </and>
+        </or>
+      </function>
+    </fcs_function>
+
+    <pure_gain name="ap/throttle-cmd-norm">
+      <input> ap/throttle-request-norm </input>
+      <gain> 1.0 </gain>
+      <clipto>
+        <min> 0 </min>
+        <max> 1 </max>
+      </clipto>
+      <output> fcs/throttle-cmd-norm </output>
+    </pure_gain>
+  </channel>
+</system>
