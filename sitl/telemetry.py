@@ -155,7 +155,8 @@ class TelemetryEncoder:
                 )
             elif name == "VFR_HUD":
                 packet = _VFR_HUD.frame(
-                    mav, state.airspeed_mps, state.ground_speed_mps, _int(math.degrees(state.heading_rad), -720, 720) % 360, 0,
+                    mav, state.airspeed_mps, state.ground_speed_mps,
+                    _int(math.degrees(state.heading_rad), -720, 720) % 360, 0,
                     self.home_alt_m + state.altitude_m, state.climb_rate_mps,
                 )
             elif name == "POSITION_TARGET_LOCAL_NED":

@@ -56,8 +56,8 @@ def ground_station():
         Unicycle("one", airspeed_mps=40.0, altitude_m=300.0, envelope=envelope_for("c172p"), physics_dt_s=1 / 120),
         Unicycle("two", airspeed_mps=1.0, envelope=UNBOUNDED_UNICYCLE, physics_dt_s=0.01),
     ]
-    config = BridgeConfig(duration_s=2.0, bind_port=0, startup_timeout_s=10.0, lockstep_timeout_s=10.0, failsafe_timeout_s=100.0,
-                          outputs=(listener.getsockname(),))
+    config = BridgeConfig(duration_s=2.0, bind_port=0, startup_timeout_s=10.0, lockstep_timeout_s=10.0,
+                          failsafe_timeout_s=100.0, outputs=(listener.getsockname(),))
     result, client = fly_scripted(vehicles, config, requests)
     heard = []
     parser = encoder(254)
