@@ -1,10 +1,32 @@
-"""The ``formation`` command line."""
+"""The ``formation`` command line: demo, validate, sitl, guide, run."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from pathlib import Path
 from typing import Sequence
+
+
+def _load(path: str):
+    from sitl.mission import load_mission
+
+    return load_mission(path)
+
+
+def _endpoint(text: str) -> tuple[str, int]:
+    host, _, port = text.rpartition(":")
+    if not host or not port.isdigit():
+        raise argparse.ArgumentTypeError(f"expected HOST:PORT, got {text!r}")
+    return host, int(port)
+
+
+def _connect_url(text: str) -> tuple[str, int]:
+    for prefix in ("udp:", "udpout:"):
+        if text.startswith(prefix):
+            return _endpoint(text[len(prefix):])
+    raise argparse.ArgumentTypeError(f"expected udp:HOST:PORT (the bridge's endpoint), got {text!r}")
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -15,6 +37,89 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _validate(args: argparse.Namespace) -> int:
+    from guidance.formation import airspeed_bounds
+
+    mission = _load(args.mission)
+    bounds = airspeed_bounds(mission.tree, mission.formation.profile, mission.formation.gains)
+    print(f"{mission.path}: ok: {mission.name}, {len(mission.vehicles)} flown vehicles, "
+          f"{mission.classification.kind.value} ({mission.classification.reason})")
+    for name in mission.tree.names:
+        b = bounds[name]
+        print(f"  {name:<10} commanded airspeed {b.command_min_mps:7.2f} .. {b.command_max_mps:7.2f} m/s"
+              f"   steady turn <= {b.turn_rate_max_rps:.4f} rad/s")
+    return 0
+
+
+def _sitl(args: argparse.Namespace) -> int:
+    from sitl.bridge import Bridge, BridgeConfig
+    from sitl.fleet import build_vehicles
+
+    mission = _load(args.mission)
+    host, port = args.bind or (mission.sitl.bind_host, mission.sitl.bind_port)
+    config = BridgeConfig(
+        duration_s=mission.duration_s,
+        guidance_hz=mission.rates.guidance_hz,
+        telemetry_hz=mission.rates.telemetry_hz,
+        clock=args.clock or mission.clock,
+        speedup=args.speedup or mission.speedup,
+        bind_host=host,
+        bind_port=port,
+        outputs=tuple(args.output or mission.sitl.outputs),
+        failsafe_timeout_s=mission.sitl.failsafe_timeout_s,
+        home_lat_deg=mission.home[0],
+        home_lon_deg=mission.home[1],
+        home_alt_m=mission.home[2],
+        out_dir=Path(args.out) if args.out else None,
+    )
+    vehicles = build_vehicles(mission)
+    try:
+        bridge = Bridge(vehicles, config)
+        if args.port_file:
+            Path(args.port_file).write_text(f"{bridge.port}\n")
+        print(f"bridge: {len(vehicles)} vehicles on udp {host}:{bridge.port} ({config.clock})", file=sys.stderr)
+        result = bridge.run()
+    finally:
+        for v in vehicles:
+            v.close()
+    print(f"bridge: {result.sim_time_s:.1f} s simulated in {result.wall_time_s:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _guide(args: argparse.Namespace) -> int:
+    from sitl.guide import GuidanceClient, Mute
+
+    mission = _load(args.mission)
+    try:
+        mutes = tuple(Mute.parse(m) for m in args.mute)
+    except ValueError as err:
+        print(f"formation guide: --mute: {err}", file=sys.stderr)
+        return 2
+    host, port = args.connect
+    client = GuidanceClient(mission, host, port, Path(args.out) if args.out else None, mutes=mutes)
+    result = client.run()
+    if result.lost_contact:
+        print(f"guide: lost contact with {host}:{port} at {result.sim_time_s:.1f} s", file=sys.stderr)
+        return 3
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from sitl.run import RunError, run_mission
+    from sitl.summary import table
+
+    mission = _load(args.mission)
+    out_dir = Path(args.out) if args.out else Path("runs") / mission.name
+    try:
+        result = run_mission(mission, out_dir, port=args.port, mutes=tuple(args.mute))
+    except RunError as err:
+        print(f"formation run: {err}", file=sys.stderr)
+        return 1
+    print(table(result.summary))
+    print(f"run folder: {out_dir}")
+    return 0 if result.summary["ok"] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -23,20 +128,59 @@ def build_parser() -> argparse.ArgumentParser:
         "adjoint orbits and tree formations, flown against JSBSim or ideal unicycles.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
     demo = sub.add_parser("demo", help="fly the paper's numerical example (Sec. V-A) in process and print it")
     demo.add_argument("--duration", type=float, default=400.0, help="simulated seconds (default 400)")
     demo.set_defaults(handler=_demo)
+
+    validate = sub.add_parser("validate", help="check a mission file without flying it")
+    validate.add_argument("mission", help="mission TOML file")
+    validate.set_defaults(handler=_validate)
+
+    sitl = sub.add_parser("sitl", help="host a mission's vehicles as MAVLink systems (the SITL bridge)")
+    sitl.add_argument("mission", help="mission TOML file")
+    sitl.add_argument("--bind", type=_endpoint, help="UDP HOST:PORT to listen on (default: the mission's, 127.0.0.1:14560)")
+    sitl.add_argument("--output", type=_endpoint, action="append", help="extra HOST:PORT to send telemetry to (repeatable)")
+    sitl.add_argument("--clock", choices=("lockstep", "realtime"), help="override the mission's clock")
+    sitl.add_argument("--speedup", type=float, help="real-time speed-up factor")
+    sitl.add_argument("--out", help="folder for tlogs, truth.npz and bridge.json")
+    sitl.add_argument("--port-file", help=argparse.SUPPRESS)
+    sitl.set_defaults(handler=_sitl)
+
+    guide = sub.add_parser("guide", help="run the formation guidance against a MAVLink endpoint")
+    guide.add_argument("mission", help="mission TOML file")
+    guide.add_argument("--connect", type=_connect_url, required=True, help="udp:HOST:PORT of the bridge")
+    guide.add_argument("--out", help="folder for guidance.npz and guidance.json")
+    guide.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
+                       help="send no setpoints to NAME between START and END s of sim time (link-loss drill)")
+    guide.set_defaults(handler=_guide)
+
+    run = sub.add_parser("run", help="fly a mission: bridge + guidance over MAVLink, tlogs and summary.json")
+    run.add_argument("mission", help="mission TOML file")
+    run.add_argument("--out", help="run folder (default runs/MISSION_NAME)")
+    run.add_argument("--port", type=int, default=0, help="bridge UDP port on 127.0.0.1 (default: a free one)")
+    run.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
+                     help="link-loss drill: no setpoints to NAME in that window")
+    run.set_defaults(handler=_run)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``formation`` console script."""
+    from sitl.mission import MissionError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "handler"):
         parser.print_help()
         return 2
-    return args.handler(args)
+    try:
+        return args.handler(args)
+    except MissionError as err:
+        print(str(err), file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
 
 
 if __name__ == "__main__":
