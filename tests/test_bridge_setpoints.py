@@ -3,17 +3,18 @@ what rejected ones and garbage don't, and how clamps are reported."""
 
 import math
 import random
+import socket
 
 import numpy as np
 import pytest
 
 from aircraft.envelope import UNBOUNDED_UNICYCLE, envelope_for
 from aircraft.unicycle import Unicycle
-from sitl.bridge import REPORT_INTERVAL_S, BridgeConfig
+from sitl.bridge import REPORT_INTERVAL_S, Bridge, BridgeConfig
 from sitl.mav import MASK_VELOCITY_YAW_RATE as MASK_CLIMB
 from sitl.mav import MASK_VELOCITY_YAW_RATE_ALTITUDE as MASK_ALTITUDE
 from sitl.mav import encoder, mavlink
-from sitl.scripted_client import fly_scripted
+from sitl.scripted_client import ScriptedClient, fly_scripted
 from sitl.setpoints import REJECTION_REASONS, Setpoint, validate
 from sitl.framing import pack
 from sitl.truth import ARRAY_FIELDS, load_truth
@@ -206,12 +207,24 @@ def test_garbage_is_counted_and_changes_nothing(tmp_path):
     clean_dir, dirty_dir = tmp_path / "clean", tmp_path / "dirty"
     clean, _ = fly_scripted(four_unicycles()[:2], config(clean_dir), steering)
     rng = random.Random(1234)
+    bridge = Bridge(four_unicycles()[:2], config(dirty_dir))
+    # a second peer interleaves halves of packets with the client's datagrams
+    other = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    half = pack(encoder(254), setpoint(2, vx=60.0))[:30]
 
     def dirty_script(time_s, view):
+        other.sendto(half, ("127.0.0.1", bridge.port))
         return garbage_datagrams(rng) + steering(time_s, view)
 
-    dirty, _ = fly_scripted(four_unicycles()[:2], config(dirty_dir), dirty_script)
-    assert dirty.counters.rejected["garbage"] >= 4 * dirty.ticks
+    client = ScriptedClient(bridge.port, dirty_script).start()
+    try:
+        dirty = bridge.run()
+        client.join()
+    finally:
+        other.close()
+    garbage = dirty.counters.rejected["garbage"]
+    # every bad datagram counted, by runs of bad bytes, not by bytes (about 250 a tick)
+    assert 5 * dirty.ticks - 1 <= garbage < 10 * dirty.ticks
     assert clean.counters.rejected["garbage"] == 0
     assert dirty.counters.setpoints_accepted == clean.counters.setpoints_accepted
     a, b = load_truth(clean_dir / "truth.npz"), load_truth(dirty_dir / "truth.npz")
