@@ -3,18 +3,19 @@
 Vehicle i is MAVLink system i + 1, component 1. Every guidance tick k, at simulation
 time t_k = k / guidance_hz, the bridge
 
-1. shows the tick to its observers (states at t_k, failsafe flags);
-2. sends the telemetry due at t_k for every system, batched into few datagrams, and in
+1. sends the telemetry due at t_k for every system, batched into few datagrams, and in
    lockstep a ``TIMESYNC(tc1=0, ts1=t_k ns)`` from system 1;
+2. shows the tick to its observers (states at t_k, failsafe flags), while the client
+   works on its answer;
 3. handles incoming datagrams (setpoints are applied as soon as they are valid): in
    lockstep until the client's ``TIMESYNC(tc1=ts1=t_k ns)`` answer or a timeout, in
    real time until the wall clock reaches t_{k+1} / speedup;
 4. runs the failsafe and the climb-rate integration;
 5. advances every vehicle to t_{k+1}.
 
-After the last tick it shows the final state (t = duration) to the observers, sends a
-last telemetry burst without TIMESYNC and a ``mission end`` STATUSTEXT, and writes its
-records. The contract is docs/mavlink.md.
+After the last tick it sends a last telemetry burst (t = duration) without TIMESYNC and
+with a ``mission end`` STATUSTEXT, shows that final state to the observers, and writes
+its records. The contract is docs/mavlink.md.
 """
 
 from __future__ import annotations
@@ -300,8 +301,8 @@ class Bridge:
                 if self._stop.is_set():
                     break
                 self._begin_tick(k / config.guidance_hz)
-                self._observe()
                 self._send_burst(k, timesync=lockstep)
+                self._observe()  # after the burst: recorders work while the client computes
                 if lockstep:
                     self._await_answer()
                 else:
@@ -310,10 +311,10 @@ class Bridge:
                 self._advance(tick_s)
                 ticks = k + 1
             self._begin_tick(ticks / config.guidance_hz)
-            self._observe()
             for system in self._systems:
                 system.pending.append(statustext(mavlink.MAV_SEVERITY_INFO, "mission end"))
             self._send_burst(ticks, timesync=False)
+            self._observe()
             self._record_event(None, "mission_end", f"mission end at {self._time_s:.3f} s")
         finally:
             wall_time_s = time.monotonic() - wall_start_s
