@@ -1,7 +1,7 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-MISSION ?=
+MISSION ?= missions/circle_c172p.toml
 
 .PHONY: run test bench clean
 
@@ -17,7 +17,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $@ $(VENV)/.installed
 
 run: $(VENV)/.installed
-	$(BIN)/formation demo
+	$(BIN)/formation run $(MISSION)
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest

@@ -1,0 +1,171 @@
+"""Mission files: every kind of mistake gets its own error naming the file, the key path
+and what was expected, all problems at once, and never a traceback from the CLI."""
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from guidance.formation import FormationType
+from sitl.mission import MissionError, load_mission, parse_mission
+
+ROOT = Path(__file__).resolve().parents[1]
+
+BASE = {
+    "mission": {"name": "t", "duration_s": 100.0},
+    "gains": {"k1_mps": 5.0, "k2_rps": 0.2, "saturation": "radial", "length_scale_m": 60.0},
+    "leader": {"name": "lead", "segments": [{"duration_s": 100.0, "airspeed_mps": 45.0, "turn_rate_dps": 4.0}]},
+    "vehicles": [
+        {"name": "lead", "aircraft": "c172p", "altitude_m": 300.0, "airspeed_mps": 45.0},
+        {"name": "w1", "aircraft": "c172p", "parent": "lead", "offset_m": [-60.0, 60.0],
+         "north_m": -200.0, "altitude_m": 300.0, "airspeed_mps": 45.0},
+        {"name": "w2", "aircraft": "c172p", "parent": "w1", "offset_m": [-60.0, 60.0],
+         "north_m": -400.0, "altitude_m": 300.0, "airspeed_mps": 45.0},
+    ],
+}
+
+
+def problems(mutate) -> list[tuple[str, str]]:
+    data = copy.deepcopy(BASE)
+    mutate(data)
+    with pytest.raises(MissionError) as info:
+        parse_mission(data, "m.toml")
+    assert str(info.value).startswith("m.toml: ")
+    return info.value.problems
+
+
+def only(mutate) -> tuple[str, str]:
+    found = problems(mutate)
+    assert len(found) == 1, found
+    return found[0]
+
+
+def test_the_base_mission_is_valid():
+    mission = parse_mission(copy.deepcopy(BASE), "m.toml")
+    assert [v.name for v in mission.vehicles] == ["lead", "w1", "w2"]
+    assert mission.classification.kind is FormationType.STRICT
+    assert mission.system_id("w2") == 3
+
+
+def test_wrong_type():
+    key, why = only(lambda d: d["mission"].__setitem__("duration_s", "long"))
+    assert key == "mission.duration_s" and why == "expected a number, got a string"
+
+
+def test_unknown_key():
+    key, why = only(lambda d: d["vehicles"][1].__setitem__("wingspan_m", 11.0))
+    assert key == "vehicles[1].wingspan_m" and why.startswith("unknown key (expected one of:")
+
+
+def test_missing_key():
+    key, why = only(lambda d: d["gains"].pop("k1_mps"))
+    assert key == "gains.k1_mps" and "missing key" in why
+
+
+def test_unknown_parent():
+    key, why = only(lambda d: d["vehicles"][2].__setitem__("parent", "ghost"))
+    assert key == "vehicles[2].parent" and "'ghost' is not a vehicle" in why
+
+
+def test_cycle():
+    def mutate(d):
+        d["vehicles"][1]["parent"] = "w2"
+
+    found = problems(mutate)
+    assert any("cycle" in why for _, why in found)
+
+
+def test_duplicate_name():
+    found = problems(lambda d: d["vehicles"][2].__setitem__("name", "w1"))
+    assert any("used by more than one vehicle" in why for _, why in found)
+
+
+def test_unknown_aircraft():
+    key, why = only(lambda d: d["vehicles"][1].__setitem__("aircraft", "concorde"))
+    assert key == "vehicles[1].aircraft" and "unknown aircraft 'concorde'" in why and "c172p" in why
+
+
+@pytest.mark.parametrize("key_path", [("mission", "duration_s"), ("rates", "guidance_hz")])
+def test_non_positive_duration_or_rate(key_path):
+    table, key = key_path
+
+    def mutate(d):
+        d.setdefault(table, {})[key] = 0.0
+
+    k, why = problems(mutate)[0]
+    assert k == f"{table}.{key}" and why == "expected a positive number, got 0"
+
+
+def test_rates_must_divide():
+    key, why = only(lambda d: d.__setitem__("rates", {"physics_hz": 120.0, "guidance_hz": 50.0}))
+    assert key == "rates.guidance_hz" and "whole fraction" in why
+
+
+def test_singular_task():
+    # x_bar = 0, y_bar = v0/omega0: the turn centre (remark after Prop 2)
+    radius = 45.0 / (4.0 * 3.141592653589793 / 180.0)
+
+    def mutate(d):
+        d["vehicles"][1]["offset_m"] = [0.0, radius]
+
+    key, why = problems(mutate)[0]
+    assert key == "vehicles[1].offset_m" and why.startswith("singular task")
+
+
+def test_follower_outside_the_envelope():
+    # DESIGN note 4: v_min + k1 <= v_tilde <= v_max - k1 must hold over the profile
+    found = problems(lambda d: d["gains"].__setitem__("k1_mps", 20.0))
+    assert [k for k, _ in found] == ["vehicles[1].offset_m", "vehicles[2].offset_m"]
+    assert all("leaves the c172p envelope" in why for _, why in found)
+
+
+def test_every_problem_is_reported_at_once():
+    def mutate(d):
+        d["mission"]["duration_s"] = -1.0
+        d["gains"]["saturation"] = "cubic"
+        d["vehicles"][2]["parent"] = "ghost"
+        d["vehicles"][1]["aircraft"] = "concorde"
+
+    keys = {k for k, _ in problems(mutate)}
+    assert {"mission.duration_s", "gains.saturation", "vehicles[2].parent", "vehicles[1].aircraft"} <= keys
+
+
+def test_virtual_leader():
+    def mutate(d):
+        d["leader"].update({"virtual": True, "name": "ref", "heading_deg": 90.0})
+        d["vehicles"][0]["parent"] = "ref"
+        d["vehicles"][0]["offset_m"] = [0.0, 0.0]
+
+    data = copy.deepcopy(BASE)
+    mutate(data)
+    mission = parse_mission(data, "m.toml")
+    assert mission.virtual_root is not None and mission.tree.root.name == "ref"
+    assert [v.name for v in mission.vehicles] == ["lead", "w1", "w2"]
+
+
+def test_bad_toml_and_missing_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[mission\nname = 1")
+    with pytest.raises(MissionError, match=r"bad.toml: not valid TOML"):
+        load_mission(bad)
+    with pytest.raises(MissionError, match=r"nope.toml: cannot read the file"):
+        load_mission(tmp_path / "nope.toml")
+
+
+def test_cli_reports_without_a_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[mission]\nduration_s = "x"\n')
+    result = subprocess.run(
+        [sys.executable, "-m", "sitl.cli", "validate", str(bad)], capture_output=True, text=True, cwd=ROOT
+    )
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert f"{bad}: mission.duration_s: expected a number, got a string" in result.stderr
+    assert f"{bad}: gains: missing table" in result.stderr
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "missions").glob("*.toml")))
+def test_shipped_missions_validate(path):
+    assert load_mission(path).name
