@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import operator
 import struct
+from collections.abc import Container
 
 from sitl.mav import mavlink
 
@@ -77,9 +78,12 @@ _HEADER_BYTES = _HEADER.size
 _MAGIC_V2 = 253
 
 
-def decode_datagram(data: bytes) -> list[mavlink.MAVLink_message] | None:
+def decode_datagram(data: bytes, wanted: Container[int] | None = None) -> list[mavlink.MAVLink_message] | None:
     """The messages of ``data`` if it is nothing but whole, valid, unsigned MAVLink 2
-    frames of scalar messages; None otherwise (let pymavlink's parser have it)."""
+    frames of scalar messages; None otherwise (let pymavlink's parser have it).
+
+    wanted: message ids to decode; frames of other ids are stepped over unchecked (a
+    client that reads a few streams need not pay for the rest)."""
     messages = []
     offset = 0
     end = len(data)
@@ -89,6 +93,9 @@ def decode_datagram(data: bytes) -> list[mavlink.MAVLink_message] | None:
         magic, length, incompat, compat, seq, system, component, low, high = _HEADER.unpack_from(data, offset)
         frame_end = offset + _HEADER_BYTES + length + 2
         msg_id = low | (high << 16)
+        if wanted is not None and msg_id not in wanted and incompat == 0 and frame_end <= end:
+            offset = frame_end
+            continue
         decoder = _DECODERS.get(msg_id)
         if incompat != 0 or frame_end > end or decoder is None:
             return None

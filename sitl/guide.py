@@ -37,6 +37,8 @@ _ID_ATTITUDE = mavlink.MAVLINK_MSG_ID_ATTITUDE
 _ID_VFR = mavlink.MAVLINK_MSG_ID_VFR_HUD
 _ID_TIMESYNC = mavlink.MAVLINK_MSG_ID_TIMESYNC
 _ID_STATUSTEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT
+#: The streams guidance reads; the rest of each burst is stepped over undecoded.
+_WANTED = frozenset((_ID_LOCAL, _ID_ATTITUDE, _ID_VFR, _ID_TIMESYNC, _ID_STATUSTEXT))
 
 
 @dataclass(frozen=True)
@@ -194,7 +196,7 @@ class GuidanceClient:
                 data, _ = self._socket.recvfrom(65535)
             except BlockingIOError:
                 break
-            decoded = decode_datagram(data)
+            decoded = decode_datagram(data, _WANTED)
             if decoded is None:
                 self.result.datagrams_undecoded += 1
                 decoded = [m for m in self._parser.parse_buffer(data) or [] if not isinstance(m, mavlink.MAVLink_bad_data)]
