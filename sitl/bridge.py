@@ -35,7 +35,7 @@ from sitl.failsafe import FailsafeMonitor, loiter_command
 from sitl.framing import decode_datagram, framer, pack
 from sitl.housekeeping import HOUSEKEEPING_TYPES, Housekeeping, vehicle_parameters
 from sitl.mav import encoder, mavlink, system_id_of
-from sitl.setpoints import GARBAGE, REJECTION_REASONS, UNSUPPORTED, Setpoint, validate
+from sitl.setpoints import GARBAGE, NOT_IN_CONTROL, REJECTION_REASONS, UNSUPPORTED, Setpoint, validate
 from sitl.telemetry import TelemetryEncoder, TelemetrySchedule, resolve_rates_hz, statustext
 from sitl.tlog import TlogWriter, tlog_timestamp_us
 from sitl.truth import TruthRecorder
@@ -264,6 +264,8 @@ class Bridge:
         self._tick_ns = 0
         self._stamp_us = 0
         self._waited_for_start = False
+        # The peer whose setpoints are flown; others are counted and dropped (docs/mavlink.md).
+        self._controller: Address | None = None
         self._last_burst: list[bytes] = []
         self._stop = threading.Event()
         self._closed = False
@@ -481,7 +483,7 @@ class Bridge:
         for message in messages:
             kind = message.get_type()
             if kind == "SET_POSITION_TARGET_LOCAL_NED":
-                self._on_setpoint(message)
+                self._on_setpoint(message, peer.address)
             elif kind == "TIMESYNC":
                 answered = self._on_timesync(message, peer.address) or answered
             elif kind == "HEARTBEAT":
@@ -495,7 +497,7 @@ class Bridge:
         return answered
 
     def _on_timesync(self, message: mavlink.MAVLink_message, address: Address) -> bool:
-        if message.tc1 == self._tick_ns and message.ts1 == self._tick_ns:
+        if message.tc1 == self._tick_ns and message.ts1 == self._tick_ns and self._may_control(address):
             self.counters.lockstep_answers += 1
             return True
         if message.tc1 == 0:  # a ground station's time-sync request: answer with our clock
@@ -511,13 +513,22 @@ class Bridge:
         if packets:
             self._link.send(batch_packets(packets), to=[address])
 
-    def _on_setpoint(self, message: mavlink.MAVLink_message) -> None:
+    def _may_control(self, address: Address) -> bool:
+        """True for the peer in control. The first peer to send a valid setpoint or a lockstep
+        answer takes control; another may take it once every vehicle is in failsafe."""
+        if self._controller is None or all(self._failsafe.active):
+            self._controller = address
+        return address == self._controller
+
+    def _on_setpoint(self, message: mavlink.MAVLink_message, address: Address) -> None:
         self.counters.setpoints_received += 1
         target = message.target_system
         system = self._systems[target - 1] if target in self._system_ids else None
         if system is not None and system.tlog is not None:
             system.tlog.write(self._stamp_us, bytes(message.get_msgbuf()))
         setpoint = validate(message, self._system_ids)
+        if not isinstance(setpoint, str) and not self._may_control(address):
+            setpoint = NOT_IN_CONTROL
         if isinstance(setpoint, str):
             self.counters.rejected[setpoint] += 1
             self._report(system, "rejected", f"setpoint rejected: {setpoint}",

@@ -22,10 +22,13 @@ WRONG_FRAME = "wrong_frame"
 WRONG_MASK = "wrong_mask"
 NON_FINITE = "non_finite"
 LATERAL_VELOCITY = "lateral_velocity"
+NOT_IN_CONTROL = "not_in_control"
 GARBAGE = "garbage"
 UNSUPPORTED = "unsupported"
 #: Every rejection reason the bridge counts, in the order they are checked.
-REJECTION_REASONS = (WRONG_TARGET, WRONG_FRAME, WRONG_MASK, NON_FINITE, LATERAL_VELOCITY, GARBAGE, UNSUPPORTED)
+REJECTION_REASONS = (
+    WRONG_TARGET, WRONG_FRAME, WRONG_MASK, NON_FINITE, LATERAL_VELOCITY, NOT_IN_CONTROL, GARBAGE, UNSUPPORTED,
+)
 
 
 @dataclass(frozen=True)

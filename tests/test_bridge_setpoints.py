@@ -281,3 +281,39 @@ def test_an_unbounded_unicycle_flies_what_it_is_told(tmp_path):
     assert np.all(truth.flown_airspeed_mps[1:, 0] == np.float32(0.06))
     assert np.all(truth.flown_turn_rate_rps[1:, 0] == np.float32(0.05))
     assert result.counters.setpoints_clamped == 0
+
+
+def test_only_the_peer_in_control_is_flown_until_every_vehicle_is_in_failsafe():
+    # docs/mavlink.md: the first peer with a valid setpoint holds control; an intruder's
+    # valid setpoints are counted as not_in_control, until every vehicle is in failsafe.
+    vehicles = [Unicycle(f"u{i}", airspeed_mps=20.0, physics_dt_s=0.05, envelope=C172) for i in range(2)]
+    config = BridgeConfig(duration_s=6.0, guidance_hz=20.0, telemetry_hz=20.0, bind_port=0,
+                          lockstep_timeout_s=0.05, failsafe_timeout_s=1.0)
+    bridge = Bridge(vehicles, config)
+    intruder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    intruder_mav = encoder(66, 1)
+    sent = []
+
+    def script(time_s, view):
+        # the controller flies 40 m/s until 1 s; the intruder asks for 55 m/s from 0.5 s on
+        if time_s >= 0.5:
+            for sid in (1, 2):
+                intruder.sendto(pack(intruder_mav, setpoint(sid, vx=55.0)), ("127.0.0.1", bridge.port))
+                sent.append(time_s)
+        return [setpoint(sid, vx=40.0) for sid in (1, 2)] if time_s < 1.0 else []
+
+    client = ScriptedClient(bridge.port, script).start()
+    try:
+        result = bridge.run()
+    finally:
+        bridge.close()
+        intruder.close()
+    client.join()
+    assert result.counters.rejected["not_in_control"] > 0
+    # the controller went quiet at 1 s: failsafe at 2 s for both, then the intruder took over
+    flown = [m.vx for m in client.of("POSITION_TARGET_LOCAL_NED", 1)]
+    times = [m.time_boot_ms / 1000 for m in client.of("POSITION_TARGET_LOCAL_NED", 1)]
+    before = [v for v, t in zip(flown, times) if 0.1 < t < 1.9]
+    after = [v for v, t in zip(flown, times) if t > 3.0]
+    assert before and all(v == pytest.approx(40.0) for v in before)
+    assert after and all(v == pytest.approx(55.0) for v in after)

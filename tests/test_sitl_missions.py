@@ -193,6 +193,8 @@ def test_hostile_sender_changes_nothing_but_counters(tmp_path):
             setpoint(2, mask=0),  # position + velocity + acceleration
             setpoint(3, vx=float("nan")),
             setpoint(1, vy=3.0),
+            setpoint(2, vx=500.0, yaw_rate=40.0),  # well-formed, far out of the envelope
+            setpoint(3, vx=-5.0, z=50_000.0),
         ]
         sent = 0
         while not stop.is_set() and sent < 400:
@@ -207,7 +209,7 @@ def test_hostile_sender_changes_nothing_but_counters(tmp_path):
     for field in ("north_m", "east_m", "heading_rad", "airspeed_mps", "turn_rate_rps", "flown_airspeed_mps"):
         np.testing.assert_array_equal(getattr(attacked, field), getattr(clean, field))
     rejected = attacked_bridge["counters"]["rejected"]
-    for reason in ("wrong_target", "wrong_frame", "wrong_mask", "non_finite", "lateral_velocity", "garbage"):
+    for reason in ("wrong_target", "wrong_frame", "wrong_mask", "non_finite", "lateral_velocity", "not_in_control", "garbage"):
         assert rejected[reason] > 0, reason
     assert sum(clean_bridge["counters"]["rejected"].values()) == 0
     assert attacked_bridge["counters"]["setpoints_accepted"] == clean_bridge["counters"]["setpoints_accepted"]
