@@ -150,6 +150,8 @@ def summarize(mission: Mission, run_dir: Path, wall_time_s: float | None = None)
         iu = np.triu_indices(p.shape[1], 1)
         separation = float(gaps[:, iu[0], iu[1]].min())
 
+    pairs = pair_statistics(tracks, list(mission.tree.names), slice(int(math.floor(0.5 * (n_ticks - 1))), n_ticks))
+
     counters = bridge.get("counters", {})
     sim_time_s = float(time_s[-1]) if n_ticks else 0.0
     wall = wall_time_s if wall_time_s is not None else bridge.get("wall_time_s", float("nan"))
@@ -183,7 +185,33 @@ def summarize(mission: Mission, run_dir: Path, wall_time_s: float | None = None)
         "checks": checks,
         "ok": checks["airspeed_above_stall"] and checks["no_crash"] and checks["contact"],
         "vehicles": vehicles,
+        "pairs": pairs,
     }
+
+
+def pair_statistics(tracks: dict[str, Track], names: list[str], window: slice) -> list[dict[str, Any]]:
+    """For every pair (a, b) over ``window``: distance range and the peak-to-peak spread
+    of b's position in a's body frame and of a's in b's ([forward, right], m).
+
+    A strict rigid-body formation (Definition 2) keeps both spreads near zero for every
+    pair; a weak one (Definition 1) only for pairs with the common vehicle (Prop 4)."""
+    result = []
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            ta, tb = tracks[a], tracks[b]
+            distance = np.hypot(tb.north_m - ta.north_m, tb.east_m - ta.east_m)[window]
+            b_in_a = relative_positions(ta, tb)[window]
+            a_in_b = relative_positions(tb, ta)[window]
+            result.append({
+                "a": a,
+                "b": b,
+                "distance_min_m": float(distance.min()),
+                "distance_max_m": float(distance.max()),
+                "b_in_a_spread_m": [float(x) for x in np.ptp(b_in_a, axis=0)],
+                "a_in_b_spread_m": [float(x) for x in np.ptp(a_in_b, axis=0)],
+                "b_in_a_mean_m": [float(x) for x in b_in_a.mean(axis=0)],
+            })
+    return result
 
 
 def table(summary: dict[str, Any]) -> str:
