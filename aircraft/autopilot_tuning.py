@@ -26,9 +26,10 @@ class AutopilotTuning:
     (rad of pitch per m/s of climb-rate error), climb_ki (rad of pitch per m of accumulated
     climb-rate error), pitch_kp (elevator per rad of pitch error), pitch_ki (elevator per
     rad*s of pitch error), pitch_kd (elevator per rad/s of pitch rate).
-    Integration bands (track_band_rad and roll_band_rad on the bank error,
-    speed_band_mps, climb_band_mps, pitch_band_rad): an integrator holds while its error
-    is outside its band, so large steps do not wind it up.
+    Integration bands, so large steps do not wind the integrators up: the track-rate
+    and aileron integrals hold while the roll rate exceeds roll_rate_band_rps; the
+    airspeed, climb-rate and pitch integrals hold while their error exceeds
+    speed_band_mps, climb_band_mps, pitch_band_rad.
     Protection, from the 1-g stall equivalent airspeed Vs (stall_equivalent_airspeed_mps,
     from trim sweeps): bank is reduced so that Ve >= bank_stall_margin * Vs * sqrt(n), n
     the load factor; the airspeed target never drops below floor_stall_margin * Vs (as
@@ -59,8 +60,7 @@ class AutopilotTuning:
     pitch_ki: float
     pitch_kd: float
     stall_equivalent_airspeed_mps: float
-    track_band_rad: float = 0.05
-    roll_band_rad: float = 0.1
+    roll_rate_band_rps: float = 0.05
     speed_band_mps: float = 1.0
     climb_band_mps: float = 1.0
     pitch_band_rad: float = 0.05
@@ -76,28 +76,22 @@ class AutopilotTuning:
     min_pitch_rad: float = -0.3
 
 
-# Both models share the lateral gains: aileron and rudder effectiveness per normalised
-# deflection are close enough, and the loops were tuned on step responses at 35-60 m/s
-# (c172p) and 25-38 m/s (J3Cub) at 50-240 Hz physics (docs/aircraft.md).
-_LATERAL = dict(
-    track_kp=0.33,
-    track_ki=0.3,
-    track_band_rad=0.007,
-    roll_kp=6.0,
-    roll_ki=1.33,
-    roll_kd=2.25,
-    roll_band_rad=0.02,
-    beta_kp=6.75,
-    beta_ki=1.5,
-    yaw_rate_kp=2.25,
-)
-
+# Tuned on step responses in turn rate, airspeed and altitude at 35-60 m/s (c172p) and
+# 25-38 m/s (J3Cub), checked at 50-240 Hz physics (docs/aircraft.md).
 TUNINGS: dict[str, AutopilotTuning] = {
     "c172p": AutopilotTuning(
-        **_LATERAL,
+        track_kp=0.75,
+        track_ki=0.2,
+        roll_kp=9.0,
+        roll_ki=2.0,
+        roll_kd=2.25,
+        roll_rate_band_rps=0.03,
+        beta_kp=6.75,
+        beta_ki=1.0,
+        yaw_rate_kp=5.0,
         speed_kp=0.075,
         speed_ki=0.01,
-        speed_band_mps=0.5,
+        speed_band_mps=1.0,
         climb_throttle=0.05,
         altitude_kp=0.5,
         climb_kp=0.0675,
@@ -109,10 +103,18 @@ TUNINGS: dict[str, AutopilotTuning] = {
         stall_equivalent_airspeed_mps=24.07,
     ),
     "J3Cub": AutopilotTuning(
-        **_LATERAL,
+        track_kp=0.75,
+        track_ki=0.2,
+        roll_kp=9.0,
+        roll_ki=2.0,
+        roll_kd=2.25,
+        roll_rate_band_rps=0.03,
+        beta_kp=6.75,
+        beta_ki=1.0,
+        yaw_rate_kp=5.0,
         speed_kp=0.15,
         speed_ki=0.01,
-        speed_band_mps=0.5,
+        speed_band_mps=1.0,
         climb_throttle=0.15,
         altitude_kp=0.5,
         climb_kp=0.0675,

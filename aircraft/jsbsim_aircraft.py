@@ -25,7 +25,30 @@ from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState, steps_f
 from guidance.se2 import wrap_angle
 
 FT_M = 0.3048  # metres per foot
-MIN_TRIM_HEIGHT_M = 20.0  # JSBSim's trim fails (or crashes) with the wheels near the ground
+MIN_TRIM_HEIGHT_M = 20.0
+ENGAGE_WARMUP_STEPS = 4  # the slowest autopilot channel before engagement runs every 4 steps  # JSBSim's trim fails (or crashes) with the wheels near the ground
+
+
+# Read for every state, in the order _read_state unpacks them.
+_STATE_PROPERTIES = (
+    "position/ecef-x-ft",
+    "position/ecef-y-ft",
+    "position/ecef-z-ft",
+    "velocities/ecef-x-fps",
+    "velocities/ecef-y-fps",
+    "velocities/ecef-z-fps",
+    "position/lat-geod-rad",
+    "position/long-gc-rad",
+    "attitude/psi-rad",
+    "position/h-sl-ft",
+    "velocities/vtrue-fps",
+    "ap/track-rate-rps",
+    "velocities/h-dot-fps",
+    "attitude/phi-rad",
+    "aero/alpha-rad",
+)
+# Written by every command: true airspeed (ft/s), track rate (rad/s), altitude above sea level (ft).
+_COMMAND_PROPERTIES = ("ap/airspeed-cmd-fps", "ap/turn-rate-cmd-rps", "ap/altitude-cmd-ft")
 
 
 class TrimError(ValueError):
@@ -80,8 +103,15 @@ class JSBSimAircraft:
         self._tuning = tuning_for(model)
         self._dt_s = 1.0 / physics_hz
         self._frame = LocalFrame(home_lat_deg, home_lon_deg, home_alt_m)
+        north_row, east_row, _, offset = self._frame.ecef_to_ned_affine(FT_M)
+        self._ecef_ft_to_ne = (north_row, east_row, offset)
         self._steps = 0
         self._fdm = new_fdm(model, self._dt_s)
+        # Property nodes, looked up once: a node read or write costs a fraction of a
+        # lookup by name, and the state is read after every advance.
+        node = self._fdm.get_property_manager().get_node
+        self._state_getters = tuple(node(name).get_double_value for name in _STATE_PROPERTIES)
+        self._command_setters = tuple(node(name).set_double_value for name in _COMMAND_PROPERTIES)
         try:
             self._trim(north_m, east_m, heading_rad, airspeed_mps, altitude_m)
         except BaseException:
@@ -143,8 +173,7 @@ class JSBSimAircraft:
         fdm["ap/limit/alpha-bank-span-rad"] = tuning.alpha_bank_span_rad
         fdm["ap/limit/max-pitch-rad"] = tuning.max_pitch_rad
         fdm["ap/limit/min-pitch-rad"] = tuning.min_pitch_rad
-        fdm["ap/limit/track-band-rad"] = tuning.track_band_rad
-        fdm["ap/limit/roll-band-rad"] = tuning.roll_band_rad
+        fdm["ap/limit/roll-rate-band-rps"] = tuning.roll_rate_band_rps
         fdm["ap/limit/speed-band-fps"] = tuning.speed_band_mps / FT_M
         fdm["ap/limit/climb-band-fps"] = tuning.climb_band_mps / FT_M
         fdm["ap/limit/pitch-band-rad"] = tuning.pitch_band_rad
@@ -170,9 +199,10 @@ class JSBSimAircraft:
 
     def _engage(self) -> None:
         fdm = self._fdm
-        # One step with the trimmed controls warms the rate estimates and evaluates the
-        # feed-forward tables; simulation time starts after it.
-        fdm.run()
+        # A few steps with the trimmed controls warm the rate estimates and evaluate the
+        # slower channels (feed-forward tables, limits); simulation time starts after.
+        for _ in range(ENGAGE_WARMUP_STEPS):
+            fdm.run()
         # Preset the integrators with the trim's residual over the feed-forward, so the
         # loops take over without a jump, and hand the elevator trim to the autopilot.
         elevator_norm = fdm["fcs/elevator-cmd-norm"] + fdm["fcs/pitch-trim-cmd-norm"]
@@ -268,37 +298,36 @@ class JSBSimAircraft:
             raise RuntimeError(f"aircraft {self.name!r} is closed")
 
     def _write_command(self, flown: FlownCommand) -> None:
-        fdm = self._fdm
-        fdm["ap/airspeed-cmd-fps"] = flown.airspeed_mps / FT_M
-        fdm["ap/turn-rate-cmd-rps"] = flown.turn_rate_rps
-        fdm["ap/altitude-cmd-ft"] = (self._frame.home_alt_m + flown.altitude_m) / FT_M
+        set_airspeed, set_turn_rate, set_altitude = self._command_setters
+        set_airspeed(flown.airspeed_mps / FT_M)
+        set_turn_rate(flown.turn_rate_rps)
+        set_altitude((self._frame.home_alt_m + flown.altitude_m) / FT_M)
 
     def _read_state(self) -> VehicleState:
-        fdm = self._fdm
-        frame = self._frame
-        north_m, east_m, _ = frame.ned_from_ecef(
-            fdm["position/ecef-x-ft"] * FT_M, fdm["position/ecef-y-ft"] * FT_M, fdm["position/ecef-z-ft"] * FT_M
-        )
-        vn_mps, ve_mps, _ = frame.vector_from_ecef(
-            fdm["velocities/ecef-x-fps"] * FT_M, fdm["velocities/ecef-y-fps"] * FT_M, fdm["velocities/ecef-z-fps"] * FT_M
-        )
-        heading_rad = frame.heading_from_local(
-            fdm["position/lat-geod-rad"], fdm["position/long-gc-rad"], fdm["attitude/psi-rad"]
-        )
+        (x_ft, y_ft, z_ft, vx_fps, vy_fps, vz_fps, lat_rad, lon_rad, psi_rad, h_sl_ft,
+         vtrue_fps, track_rate_rps, h_dot_fps, phi_rad, alpha_rad) = [get() for get in self._state_getters]
+        # ECEF feet to home NED metres (rotation rows pre-scaled by FT_M, see __init__).
+        (n0, n1, n2), (e0, e1, e2), offset = self._ecef_ft_to_ne
+        north_m = n0 * x_ft + n1 * y_ft + n2 * z_ft - offset[0]
+        east_m = e0 * x_ft + e1 * y_ft + e2 * z_ft - offset[1]
+        vn_mps = n0 * vx_fps + n1 * vy_fps + n2 * vz_fps
+        ve_mps = e0 * vx_fps + e1 * vy_fps + e2 * vz_fps
+        # Positional, in VehicleState's field order: a third cheaper than keywords, and
+        # this runs after every advance.
         return VehicleState(
-            time_s=self._steps * self._dt_s,
-            north_m=north_m,
-            east_m=east_m,
-            altitude_m=fdm["position/h-sl-ft"] * FT_M - frame.home_alt_m,
-            heading_rad=wrap_angle(heading_rad),
-            airspeed_mps=fdm["velocities/vtrue-fps"] * FT_M,
-            ground_speed_mps=math.hypot(vn_mps, ve_mps),
-            course_rad=math.atan2(ve_mps, vn_mps),
-            turn_rate_rps=fdm["ap/track-rate-rps"],
-            velocity_north_mps=vn_mps,
-            velocity_east_mps=ve_mps,
-            climb_rate_mps=fdm["velocities/h-dot-fps"] * FT_M,
-            bank_rad=fdm["attitude/phi-rad"],
-            angle_of_attack_rad=fdm["aero/alpha-rad"],
-            flown=self._flown,
+            self._steps * self._dt_s,  # time_s
+            north_m,
+            east_m,
+            h_sl_ft * FT_M - self._frame.home_alt_m,  # altitude_m
+            wrap_angle(self._frame.heading_from_local(lat_rad, lon_rad, psi_rad)),  # heading_rad
+            vtrue_fps * FT_M,  # airspeed_mps
+            math.hypot(vn_mps, ve_mps),  # ground_speed_mps
+            math.atan2(ve_mps, vn_mps),  # course_rad
+            track_rate_rps,  # turn_rate_rps
+            vn_mps,
+            ve_mps,
+            h_dot_fps * FT_M,  # climb_rate_mps
+            phi_rad,  # bank_rad
+            alpha_rad,  # angle_of_attack_rad
+            self._flown,
         )

@@ -50,8 +50,7 @@
   <property value="0.06"> ap/limit/alpha-bank-span-rad </property>
   <property value="0.35"> ap/limit/max-pitch-rad </property>
   <property value="-0.3"> ap/limit/min-pitch-rad </property>
-  <property value="0.05"> ap/limit/track-band-rad </property>
-  <property value="0.1"> ap/limit/roll-band-rad </property>
+  <property value="0.05"> ap/limit/roll-rate-band-rps </property>
   <property value="3.0"> ap/limit/speed-band-fps </property>
   <property value="3.0"> ap/limit/climb-band-fps </property>
   <property value="0.05"> ap/limit/pitch-band-rad </property>
@@ -79,11 +78,13 @@
   <property value="0"> ap/track-hold </property>
   <property value="0"> ap/throttle-hold </property>
   <property value="0"> ap/climb-hold </property>
+  <property value="0"> ap/roll-hold </property>
+  <property value="0"> ap/pitch-hold </property>
 
   <!-- Constant fuel-air ratio: leaning the mixture with the density ratio keeps the
        engines' power at altitude (full rich, the bundled models cannot hold level
        flight 2000 m above a 500 m home). Runs always, so trim sees it too. -->
-  <channel name="ap-mixture">
+  <channel name="ap-mixture" execrate="30">
     <pure_gain name="ap/mixture-cmd-norm">
       <input> atmosphere/sigma </input>
       <gain> 1.0 </gain>
@@ -97,7 +98,7 @@
 
   <!-- Always runs, also before engagement, so its one-step memory is warm when the
        control channels start. -->
-  <channel name="ap-measure">
+  <channel name="ap-measure" execrate="4">
     <!-- Ground acceleration by finite difference of the ground velocity; in a steady
          wind it is also the acceleration of the air-relative velocity. -->
     <pid name="ap/accel-north-fps2">
@@ -153,21 +154,19 @@
     </fcs_function>
   </channel>
 
-  <channel name="ap-lateral" execute="ap/engaged">
-    <!-- Coordinated level turn: tan(phi) = v omega / g. -->
-    <fcs_function name="ap/bank-ff-rad">
-      <function>
-        <atan>
-          <quotient>
-            <product>
-              <property> velocities/vtrue-fps </property>
-              <property> ap/turn-rate-cmd-rps </property>
-            </product>
-            <value> 32.174 </value>
-          </quotient>
-        </atan>
-      </function>
-    </fcs_function>
+  <!-- Limits and outer-loop commands change slowly: 30 Hz at 120 Hz physics. Runs
+       always, so its outputs are current when the inner loops engage. -->
+  <channel name="ap-outer" execrate="4">
+    <!-- The landing-gear contact model (a tenth of a step's cost) only matters near
+         the ground: it runs below 100 ft (30 m) above the terrain, which is always
+         reached before contact, even in a 25 m/s dive between two updates. -->
+    <switch name="ap/ground-contact-enabled">
+      <default value="1"/>
+      <test value="0">
+        position/h-agl-ft gt 100
+      </test>
+      <output> simulation/models/FGGroundReactions/enabled </output>
+    </switch>
 
     <!-- Second line of defence behind the envelope clamp: the bank limit, reduced at
          low speed so the load factor 1/cos(phi) stays below (Ve / Ve_ref)^2, Ve_ref being
@@ -215,133 +214,20 @@
       </function>
     </fcs_function>
 
-    <summer name="ap/track-rate-error-rps">
-      <input> ap/turn-rate-cmd-rps </input>
-      <input> -ap/track-rate-rps </input>
-    </summer>
-
-    <pid name="ap/track-rate-correction-rad">
-      <input> ap/track-rate-error-rps </input>
-      <kp> ap/gain/track-kp </kp>
-      <ki> ap/gain/track-ki </ki>
-      <kd> 0 </kd>
-      <trigger> ap/track-hold </trigger>
-      <clipto>
-        <min> -0.3 </min>
-        <max> 0.3 </max>
-      </clipto>
-    </pid>
-
-    <summer name="ap/bank-request-rad">
-      <input> ap/bank-ff-rad </input>
-      <input> ap/track-rate-correction-rad </input>
-    </summer>
-
-    <pure_gain name="ap/bank-cmd-rad">
-      <input> ap/bank-request-rad </input>
-      <gain> 1.0 </gain>
-      <clipto>
-        <min> -ap/bank-limit-rad </min>
-        <max> ap/bank-limit-rad </max>
-      </clipto>
-    </pure_gain>
-
-    <summer name="ap/bank-error-rad">
-      <input> ap/bank-cmd-rad </input>
-      <input> -attitude/phi-rad </input>
-    </summer>
-
-    <!-- The track-rate integral waits while the bank is still settling (its error then
-         reflects the roll transient, not a model error) or is at its limit. -->
-    <fcs_function name="ap/track-hold">
+    <!-- The airspeed flown never goes below a floor in equivalent airspeed: at altitude
+         the true stall speed rises above the envelope's sea-level-ish numbers. -->
+    <fcs_function name="ap/airspeed-target-fps">
       <function>
-        <or>
-          <gt>
-            <abs> <property> ap/bank-request-rad </property> </abs>
-            <property> ap/bank-limit-rad </property>
-          </gt>
-          <gt>
-            <abs> <property> ap/bank-error-rad </property> </abs>
-            <property> ap/limit/track-band-rad </property>
-          </gt>
-        </or>
-      </function>
-    </fcs_function>
-
-    <fcs_function name="ap/roll-hold">
-      <function>
-        <gt>
-          <abs> <property> ap/bank-error-rad </property> </abs>
-          <property> ap/limit/roll-band-rad </property>
-        </gt>
-      </function>
-    </fcs_function>
-
-    <!-- Aileron: PI on bank error, damping on the Euler roll rate (zero in a steady
-         turn, unlike the body rate p). The integral trims out engine torque. -->
-    <pid name="ap/aileron-cmd-norm">
-      <input> ap/bank-error-rad </input>
-      <kp> ap/gain/roll-kp </kp>
-      <ki> ap/gain/roll-ki </ki>
-      <kd> -ap/gain/roll-kd </kd>
-      <pvdot> velocities/phidot-rad_sec </pvdot>
-      <trigger> ap/roll-hold </trigger>
-      <clipto>
-        <min> -1 </min>
-        <max> 1 </max>
-      </clipto>
-      <output> fcs/aileron-cmd-norm </output>
-    </pid>
-
-    <!-- Rudder: null the sideslip and damp the yaw rate about its coordinated-turn
-         value g sin(phi) cos(theta) / v. Positive rudder yaws the nose left. -->
-    <fcs_function name="ap/yaw-rate-error-rps">
-      <function>
-        <difference>
-          <property> velocities/r-rad_sec </property>
+        <max>
+          <property> ap/airspeed-cmd-fps </property>
           <quotient>
-            <product>
-              <value> 32.174 </value>
-              <sin> <property> attitude/phi-rad </property> </sin>
-              <cos> <property> attitude/theta-rad </property> </cos>
-            </product>
-            <max>
-              <property> velocities/vtrue-fps </property>
-              <value> 1.0 </value>
-            </max>
+            <property> ap/limit/floor-eas-fps </property>
+            <sqrt> <property> atmosphere/sigma </property> </sqrt>
           </quotient>
-        </difference>
+        </max>
       </function>
     </fcs_function>
 
-    <pid name="ap/rudder-beta-norm">
-      <input> aero/beta-rad </input>
-      <kp> -ap/gain/beta-kp </kp>
-      <ki> -ap/gain/beta-ki </ki>
-      <kd> 0 </kd>
-      <clipto>
-        <min> -0.5 </min>
-        <max> 0.5 </max>
-      </clipto>
-    </pid>
-
-    <pure_gain name="ap/yaw-damper-norm">
-      <input> ap/yaw-rate-error-rps </input>
-      <gain> ap/gain/yaw-rate-kp </gain>
-    </pure_gain>
-
-    <summer name="ap/rudder-cmd-norm">
-      <input> ap/rudder-beta-norm </input>
-      <input> ap/yaw-damper-norm </input>
-      <clipto>
-        <min> -1 </min>
-        <max> 1 </max>
-      </clipto>
-      <output> fcs/rudder-cmd-norm </output>
-    </summer>
-  </channel>
-
-  <channel name="ap-vertical" execute="ap/engaged">
     <fcs_function name="ap/climb-rate-request-fps">
       <function>
         <product>
@@ -384,6 +270,151 @@
         </max>
       </function>
     </fcs_function>
+  </channel>
+
+  <!-- Outer loops run at half the physics rate (60 Hz at 120 Hz physics), the inner
+       attitude loops and control surfaces at the full rate. -->
+  <channel name="ap-bank" execute="ap/engaged" execrate="4">
+    <!-- Coordinated level turn: tan(phi) = v omega / g. -->
+    <fcs_function name="ap/bank-ff-rad">
+      <function>
+        <atan>
+          <quotient>
+            <product>
+              <property> velocities/vtrue-fps </property>
+              <property> ap/turn-rate-cmd-rps </property>
+            </product>
+            <value> 32.174 </value>
+          </quotient>
+        </atan>
+      </function>
+    </fcs_function>
+
+    <summer name="ap/track-rate-error-rps">
+      <input> ap/turn-rate-cmd-rps </input>
+      <input> -ap/track-rate-rps </input>
+    </summer>
+
+    <pid name="ap/track-rate-correction-rad">
+      <input> ap/track-rate-error-rps </input>
+      <kp> ap/gain/track-kp </kp>
+      <ki> ap/gain/track-ki </ki>
+      <kd> 0 </kd>
+      <trigger> ap/track-hold </trigger>
+      <clipto>
+        <min> -0.3 </min>
+        <max> 0.3 </max>
+      </clipto>
+    </pid>
+
+    <summer name="ap/bank-request-rad">
+      <input> ap/bank-ff-rad </input>
+      <input> ap/track-rate-correction-rad </input>
+    </summer>
+
+    <pure_gain name="ap/bank-cmd-rad">
+      <input> ap/bank-request-rad </input>
+      <gain> 1.0 </gain>
+      <clipto>
+        <min> -ap/bank-limit-rad </min>
+        <max> ap/bank-limit-rad </max>
+      </clipto>
+    </pure_gain>
+
+    <!-- The track-rate and aileron integrals wait while the bank is moving: their
+         errors then reflect the roll transient, not a model error. Once the roll rate
+         settles they integrate whatever the error, so no steady error can outlast them.
+         The track-rate integral also waits while the bank command is limited. -->
+    <fcs_function name="ap/roll-hold">
+      <function>
+        <gt>
+          <abs> <property> velocities/phidot-rad_sec </property> </abs>
+          <property> ap/limit/roll-rate-band-rps </property>
+        </gt>
+      </function>
+    </fcs_function>
+
+    <fcs_function name="ap/track-hold">
+      <function>
+        <or>
+          <property> ap/roll-hold </property>
+          <gt>
+            <abs> <property> ap/bank-request-rad </property> </abs>
+            <property> ap/bank-limit-rad </property>
+          </gt>
+        </or>
+      </function>
+    </fcs_function>
+  </channel>
+
+  <channel name="ap-lateral" execute="ap/engaged" execrate="2">
+    <summer name="ap/bank-error-rad">
+      <input> ap/bank-cmd-rad </input>
+      <input> -attitude/phi-rad </input>
+    </summer>
+
+    <!-- Aileron: PI on bank error, damping on the Euler roll rate (zero in a steady
+         turn, unlike the body rate p). The integral trims out engine torque. -->
+    <pid name="ap/aileron-cmd-norm">
+      <input> ap/bank-error-rad </input>
+      <kp> ap/gain/roll-kp </kp>
+      <ki> ap/gain/roll-ki </ki>
+      <kd> -ap/gain/roll-kd </kd>
+      <pvdot> velocities/phidot-rad_sec </pvdot>
+      <trigger> ap/roll-hold </trigger>
+      <clipto>
+        <min> -1 </min>
+        <max> 1 </max>
+      </clipto>
+      <output> fcs/aileron-cmd-norm </output>
+    </pid>
+
+    <pid name="ap/rudder-beta-norm">
+      <input> aero/beta-rad </input>
+      <kp> -ap/gain/beta-kp </kp>
+      <ki> -ap/gain/beta-ki </ki>
+      <kd> 0 </kd>
+      <clipto>
+        <min> -0.5 </min>
+        <max> 0.5 </max>
+      </clipto>
+    </pid>
+
+    <!-- Rudder: null the sideslip (above) and damp the yaw rate about its
+         coordinated-turn value g sin(phi) cos(theta) / v. Positive rudder yaws the nose
+         left. -->
+    <fcs_function name="ap/rudder-cmd-norm">
+      <function>
+        <sum>
+          <property> ap/rudder-beta-norm </property>
+          <product>
+            <property> ap/gain/yaw-rate-kp </property>
+            <difference>
+              <property> velocities/r-rad_sec </property>
+              <quotient>
+                <product>
+                  <value> 32.174 </value>
+                  <sin> <property> attitude/phi-rad </property> </sin>
+                  <cos> <property> attitude/theta-rad </property> </cos>
+                </product>
+                <max>
+                  <property> velocities/vtrue-fps </property>
+                  <value> 1.0 </value>
+                </max>
+              </quotient>
+            </difference>
+          </product>
+        </sum>
+      </function>
+      <clipto>
+        <min> -1 </min>
+        <max> 1 </max>
+      </clipto>
+      <output> fcs/rudder-cmd-norm </output>
+    </fcs_function>
+  </channel>
+
+  <channel name="ap-pitch" execute="ap/engaged" execrate="4">
 
     <summer name="ap/climb-rate-error-fps">
       <input> ap/climb-rate-cmd-fps </input>
@@ -470,19 +501,21 @@
       </function>
     </fcs_function>
 
-    <summer name="ap/pitch-error-rad">
-      <input> ap/pitch-cmd-rad </input>
-      <input> -attitude/theta-rad </input>
-    </summer>
-
     <fcs_function name="ap/pitch-hold">
       <function>
         <gt>
-          <abs> <property> ap/pitch-error-rad </property> </abs>
+          <abs> <difference> <property> ap/pitch-cmd-rad </property> <property> attitude/theta-rad </property> </difference> </abs>
           <property> ap/limit/pitch-band-rad </property>
         </gt>
       </function>
     </fcs_function>
+  </channel>
+
+  <channel name="ap-vertical" execute="ap/engaged" execrate="2">
+    <summer name="ap/pitch-error-rad">
+      <input> ap/pitch-cmd-rad </input>
+      <input> -attitude/theta-rad </input>
+    </summer>
 
     <!-- Positive elevator pitches the nose down, hence the signs. -->
     <pid name="ap/elevator-correction-norm">
@@ -505,20 +538,7 @@
     </summer>
   </channel>
 
-  <channel name="ap-speed" execute="ap/engaged">
-    <!-- The airspeed flown never goes below a floor in equivalent airspeed: at altitude
-         the true stall speed rises above the envelope's sea-level-ish numbers. -->
-    <fcs_function name="ap/airspeed-target-fps">
-      <function>
-        <max>
-          <property> ap/airspeed-cmd-fps </property>
-          <quotient>
-            <property> ap/limit/floor-eas-fps </property>
-            <sqrt> <property> atmosphere/sigma </property> </sqrt>
-          </quotient>
-        </max>
-      </function>
-    </fcs_function>
+  <channel name="ap-speed" execute="ap/engaged" execrate="4">
 
     <summer name="ap/airspeed-error-fps">
       <input> ap/airspeed-target-fps </input>
