@@ -8,11 +8,12 @@ virtual root, which no aircraft flies.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping
 
 from guidance.formation import Motion, follower_target, track_target
 from guidance.profile import LeaderProfile
+from guidance.rates import RateEstimator
 from guidance.se2 import Pose, unicycle_displacement, wrap_angle
 from guidance.tracker import Target, TrackerGains, TrackerOutput
 from guidance.tree import FormationTree
@@ -24,12 +25,14 @@ class FormationSpec:
 
     tree: members and offsets. profile: the root's (v0, omega0) over time. gains: k1, k2
     and saturations. altitudes_m: altitude command per vehicle, m above home (missing: 0).
+    rate_window_s: window of the parents' (v', omega') estimates (:mod:`guidance.rates`).
     """
 
     tree: FormationTree
     profile: LeaderProfile
     gains: TrackerGains
     altitudes_m: Mapping[str, float] = field(default_factory=dict)
+    rate_window_s: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,19 @@ class FormationController:
     def __init__(self, spec: FormationSpec) -> None:
         self.spec = spec
         self._held: dict[str, float] = {}
+        self._rates: dict[str, tuple[RateEstimator, RateEstimator]] = {}
+
+    def with_rates(self, name: str, time_s: float, motion: Motion) -> Motion:
+        """``motion`` with its (v', omega') estimated from this and earlier samples, unless known."""
+        if motion.acceleration_mps2 is not None and motion.turn_acceleration_rps2 is not None:
+            return motion
+        window = self.spec.rate_window_s
+        speed, turn = self._rates.setdefault(name, (RateEstimator(window), RateEstimator(window)))
+        return replace(
+            motion,
+            acceleration_mps2=speed.update(time_s, motion.speed_mps),
+            turn_acceleration_rps2=turn.update(time_s, motion.turn_rate_rps),
+        )
 
     def root_command(self, time_s: float) -> GuidanceCommand:
         """The root flies its profile."""
@@ -102,6 +118,8 @@ class FormationController:
         """Commands for the root (its profile) and every follower whose parent's motion is known."""
         tree = self.spec.tree
         result = {tree.root.name: self.root_command(time_s)}
+        parents = {m.parent for m in tree.followers}
+        motions = {n: self.with_rates(n, time_s, mo) if n in parents else mo for n, mo in motions.items()}
         for m in tree.followers:
             if m.name in motions and m.parent in motions:
                 result[m.name] = self.follower(m.name, motions[m.name], motions[m.parent])  # type: ignore[index]

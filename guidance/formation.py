@@ -28,7 +28,8 @@ class Motion:
     """A vehicle's pose and velocities as seen by guidance (NED, SI).
 
     heading_rad, north_m, east_m: pose. speed_mps, turn_rate_rps: (v, omega).
-    acceleration_mps2, turn_acceleration_rps2: their rates, when known (else 0).
+    acceleration_mps2, turn_acceleration_rps2: their rates; None when unknown (treated
+    as 0 by the laws, estimated by the controller from successive motions).
     velocity_ne_mps: measured ground velocity, used for u' when given.
     """
 
@@ -37,8 +38,8 @@ class Motion:
     east_m: float
     speed_mps: float
     turn_rate_rps: float
-    acceleration_mps2: float = 0.0
-    turn_acceleration_rps2: float = 0.0
+    acceleration_mps2: float | None = None
+    turn_acceleration_rps2: float | None = None
     velocity_ne_mps: tuple[float, float] | None = None
 
     @property
@@ -53,8 +54,8 @@ def follower_target(parent: Motion, offset: Offset) -> tuple[Target, AdjointVelo
         parent.speed_mps,
         parent.turn_rate_rps,
         offset,
-        parent.acceleration_mps2,
-        parent.turn_acceleration_rps2,
+        parent.acceleration_mps2 or 0.0,
+        parent.turn_acceleration_rps2 or 0.0,
     )
     c, s = math.cos(parent.heading_rad), math.sin(parent.heading_rad)
     target = Target(

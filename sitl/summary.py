@@ -219,7 +219,7 @@ def table(summary: dict[str, Any]) -> str:
     lines = [
         f"{summary['mission']}: {summary['formation_type']}, {summary['sim_time_s']:.1f} s simulated in "
         f"{summary['wall_time_s']:.1f} s ({summary['real_time_factor'] or 0:.0f}x real time)",
-        f"{'vehicle':<10}{'parent':<10}{'aircraft':<10}{'min v':>8}{'stall':>8}{'final v':>9}{'err m':>9}"
+        f"{'vehicle':<13}{'parent':<13}{'aircraft':<10}{'min v':>8}{'stall':>8}{'final v':>9}{'err m':>9}"
         f"{'conv s':>8}{'failsafe':>9}",
     ]
     for v in summary["vehicles"]:
@@ -228,7 +228,7 @@ def table(summary: dict[str, Any]) -> str:
         if v["parent"] is not None and v["convergence_time_s"] is None:
             conv = "never"
         lines.append(
-            f"{v['name']:<10}{v['parent'] or '-':<10}{v['aircraft']:<10}{v['min_airspeed_mps']:8.2f}"
+            f"{v['name']:<12} {v['parent'] or '-':<12} {v['aircraft']:<10}{v['min_airspeed_mps']:8.2f}"
             f"{v['stall_airspeed_mps']:8.1f}{v['final_airspeed_mps']:9.3f}{err:>9}{conv:>8}{v['failsafe_s']:9.1f}"
         )
     rejected = sum((summary["mavlink"].get("rejected") or {}).values())
