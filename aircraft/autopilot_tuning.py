@@ -35,10 +35,17 @@ class AutopilotTuning:
     the load factor; the airspeed target never drops below floor_stall_margin * Vs (as
     equivalent airspeed); below protect_stall_margin * Vs climbs turn into descents of
     speed_protect_gain m/s per m/s of deficit, and likewise the other way above the
-    envelope's maximum airspeed plus high_speed_margin_mps. bank_margin_rad: the
+    envelope's maximum airspeed plus high_speed_margin_mps. Vertical speed commands
+    never exceed max_vertical_speed_mps (nor the envelope's climb limit), and near the
+    ground the descent rate is at most ground_descent_gain per second times the height
+    above ground_floor_m. bank_margin_rad: the
     autopilot's bank limit above the envelope's (whose clamp is the first limit).
     alpha_protect_rad: the angle of attack the pitch command never asks beyond (and
-    alpha_bank_span_rad beyond it, the bank limit reaches zero). max_pitch_rad,
+    alpha_bank_span_rad beyond it, the bank limit reaches zero). gamma_full_bank_rad,
+    gamma_zero_bank_rad: flight-path angles below which the bank limit shrinks, and
+    reaches zero (spiral-dive recovery: wings level before pulling up); likewise
+    sink_full_bank_mps, sink_zero_bank_mps for how far the aircraft sinks below its
+    climb-rate command (the elevator cannot hold the turn). max_pitch_rad,
     min_pitch_rad: pitch command limits.
     """
 
@@ -70,8 +77,15 @@ class AutopilotTuning:
     protect_stall_margin: float = 1.08
     high_speed_margin_mps: float = 3.0
     speed_protect_gain: float = 1.0
+    max_vertical_speed_mps: float = 5.0
+    ground_floor_m: float = 10.0
+    ground_descent_gain: float = 0.25
     alpha_protect_rad: float = 0.22
     alpha_bank_span_rad: float = 0.06
+    gamma_full_bank_rad: float = -0.17
+    gamma_zero_bank_rad: float = -0.44
+    sink_full_bank_mps: float = 3.0
+    sink_zero_bank_mps: float = 8.0
     max_pitch_rad: float = 0.35
     min_pitch_rad: float = -0.3
 

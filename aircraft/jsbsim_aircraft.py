@@ -14,6 +14,7 @@ conversions happen in this module only, at the property reads and writes.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from aircraft.autopilot_tuning import AutopilotTuning, tuning_for
@@ -26,6 +27,7 @@ from guidance.se2 import wrap_angle
 
 FT_M = 0.3048  # metres per foot
 MIN_TRIM_HEIGHT_M = 20.0
+MAX_AUTOPILOT_BANK_RAD = math.radians(60.0)  # whatever the envelope allows (load factor 2)
 ENGAGE_WARMUP_STEPS = 4  # the slowest autopilot channel before engagement runs every 4 steps  # JSBSim's trim fails (or crashes) with the wheels near the ground
 
 
@@ -118,9 +120,9 @@ class JSBSimAircraft:
             self._fdm = None
             raise
         self._configure_autopilot(self._tuning)
-        self._flown = self.envelope.clamp(
-            airspeed_mps, 0.0, altitude_m, fallback=(airspeed_mps, 0.0, altitude_m)
-        )
+        self._sigma_getter = self._fdm.get_property_manager().get_node("atmosphere/sigma").get_double_value
+        self._floor_eas_mps = self._tuning.floor_stall_margin * self._tuning.stall_equivalent_airspeed_mps
+        self._flown = self._clamp(VehicleCommand(airspeed_mps, 0.0, altitude_m), (airspeed_mps, 0.0, altitude_m))
         self._write_command(self._flown)
         self._engage()
         self._state = self._read_state()
@@ -134,6 +136,11 @@ class JSBSimAircraft:
         if airspeed_mps <= 0:
             raise TrimError(f"cannot trim {what}: airspeed must be positive")
         fdm = self._fdm
+        # Start the warm-up steps (see _engage) that far behind, so time 0 finds the
+        # aircraft where it was asked to be.
+        warmup_m = airspeed_mps * ENGAGE_WARMUP_STEPS * self._dt_s
+        north_m -= warmup_m * math.cos(heading_rad)
+        east_m -= warmup_m * math.sin(heading_rad)
         lat_rad, lon_rad, _ = self._frame.to_geodetic(north_m, east_m, altitude_m)
         home_alt_m = self._frame.home_alt_m
         fdm["ic/lat-geod-rad"] = lat_rad
@@ -162,8 +169,10 @@ class JSBSimAircraft:
         env = self.envelope
         max_bank_rad = env.max_bank_rad if env.max_bank_rad is not None else math.radians(60.0)
         max_climb_mps = env.max_climb_rate_mps if env.max_climb_rate_mps is not None else 10.0
-        fdm["ap/limit/max-bank-rad"] = min(max_bank_rad + tuning.bank_margin_rad, math.radians(70.0))
-        fdm["ap/limit/max-climb-fps"] = max_climb_mps / FT_M
+        fdm["ap/limit/max-bank-rad"] = min(max_bank_rad + tuning.bank_margin_rad, MAX_AUTOPILOT_BANK_RAD)
+        fdm["ap/limit/max-climb-fps"] = min(max_climb_mps, tuning.max_vertical_speed_mps) / FT_M
+        fdm["ap/limit/ground-floor-ft"] = tuning.ground_floor_m / FT_M
+        fdm["ap/gain/ground-descent-kp"] = tuning.ground_descent_gain
         stall_eas_fps = tuning.stall_equivalent_airspeed_mps / FT_M
         fdm["ap/limit/bank-reference-fps"] = tuning.bank_stall_margin * stall_eas_fps
         fdm["ap/limit/floor-eas-fps"] = tuning.floor_stall_margin * stall_eas_fps
@@ -171,6 +180,10 @@ class JSBSimAircraft:
         fdm["ap/limit/high-speed-fps"] = (env.max_airspeed_mps + tuning.high_speed_margin_mps) / FT_M
         fdm["ap/limit/alpha-protect-rad"] = tuning.alpha_protect_rad
         fdm["ap/limit/alpha-bank-span-rad"] = tuning.alpha_bank_span_rad
+        fdm["ap/limit/gamma-full-bank-rad"] = tuning.gamma_full_bank_rad
+        fdm["ap/limit/gamma-zero-bank-rad"] = tuning.gamma_zero_bank_rad
+        fdm["ap/limit/sink-full-bank-fps"] = tuning.sink_full_bank_mps / FT_M
+        fdm["ap/limit/sink-zero-bank-fps"] = tuning.sink_zero_bank_mps / FT_M
         fdm["ap/limit/max-pitch-rad"] = tuning.max_pitch_rad
         fdm["ap/limit/min-pitch-rad"] = tuning.min_pitch_rad
         fdm["ap/limit/roll-rate-band-rps"] = tuning.roll_rate_band_rps
@@ -231,9 +244,7 @@ class JSBSimAircraft:
         """Clamp ``request`` into the envelope and hand it to the autopilot."""
         self._check_open()
         previous = (self._flown.airspeed_mps, self._flown.turn_rate_rps, self._flown.altitude_m)
-        self._flown = self.envelope.clamp(
-            request.airspeed_mps, request.turn_rate_rps, request.altitude_m, fallback=previous
-        )
+        self._flown = self._clamp(request, previous)
         self._write_command(self._flown)
         return self._flown
 
@@ -296,6 +307,24 @@ class JSBSimAircraft:
     def _check_open(self) -> None:
         if self._fdm is None:
             raise RuntimeError(f"aircraft {self.name!r} is closed")
+
+    def _clamp(self, request: VehicleCommand, previous: tuple[float, float, float]) -> FlownCommand:
+        flown = self.envelope.clamp(request.airspeed_mps, request.turn_rate_rps, request.altitude_m, fallback=previous)
+        # The stall speed is an equivalent airspeed: in thin air the true airspeed floor
+        # rises above the envelope's minimum (from about 1300 m above a 500 m home for
+        # the c172p). The autopilot enforces the floor; the flown command says so.
+        floor_mps = self._floor_eas_mps / math.sqrt(self._sigma_getter())
+        if flown.airspeed_mps < floor_mps:
+            max_turn_rps = self.envelope.max_turn_rate_rps(floor_mps)
+            turn_rps = min(max(flown.turn_rate_rps, -max_turn_rps), max_turn_rps)
+            flown = dataclasses.replace(
+                flown,
+                airspeed_mps=floor_mps,
+                airspeed_clamped=True,
+                turn_rate_rps=turn_rps,
+                turn_rate_clamped=flown.turn_rate_clamped or turn_rps != flown.turn_rate_rps,
+            )
+        return flown
 
     def _write_command(self, flown: FlownCommand) -> None:
         set_airspeed, set_turn_rate, set_altitude = self._command_setters

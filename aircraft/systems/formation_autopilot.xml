@@ -48,6 +48,10 @@
   <property value="200.0"> ap/limit/high-speed-fps </property>
   <property value="0.2"> ap/limit/alpha-protect-rad </property>
   <property value="0.06"> ap/limit/alpha-bank-span-rad </property>
+  <property value="-0.17"> ap/limit/gamma-full-bank-rad </property>
+  <property value="-0.44"> ap/limit/gamma-zero-bank-rad </property>
+  <property value="10.0"> ap/limit/sink-full-bank-fps </property>
+  <property value="26.0"> ap/limit/sink-zero-bank-fps </property>
   <property value="0.35"> ap/limit/max-pitch-rad </property>
   <property value="-0.3"> ap/limit/min-pitch-rad </property>
   <property value="0.05"> ap/limit/roll-rate-band-rps </property>
@@ -73,11 +77,14 @@
   <property value="1.0"> ap/gain/pitch-ki </property>
   <property value="1.0"> ap/gain/pitch-kd </property>
   <property value="1.0"> ap/gain/speed-protect-kp </property>
+  <property value="0.25"> ap/gain/ground-descent-kp </property>
+  <property value="33.0"> ap/limit/ground-floor-ft </property>
 
   <!-- Integrator hold flags, computed after the integrators that read them. -->
   <property value="0"> ap/track-hold </property>
   <property value="0"> ap/throttle-hold </property>
   <property value="0"> ap/climb-hold </property>
+  <property value="0"> ap/climb-rate-cmd-fps </property>
   <property value="0"> ap/roll-hold </property>
   <property value="0"> ap/pitch-hold </property>
 
@@ -174,6 +181,47 @@
     <fcs_function name="ap/bank-limit-rad">
       <function>
         <product>
+        <!-- Wings level as the aircraft sinks ever faster below its climb-rate command,
+             from sink-full to sink-zero ft/s: the elevator cannot hold the turn (the
+             J3Cub's runs out of authority in steep banks). -->
+        <max>
+          <value> 0.0 </value>
+          <min>
+            <value> 1.0 </value>
+            <quotient>
+              <difference>
+                <property> ap/limit/sink-zero-bank-fps </property>
+                <difference>
+                  <property> ap/climb-rate-cmd-fps </property>
+                  <property> velocities/h-dot-fps </property>
+                </difference>
+              </difference>
+              <difference>
+                <property> ap/limit/sink-zero-bank-fps </property>
+                <property> ap/limit/sink-full-bank-fps </property>
+              </difference>
+            </quotient>
+          </min>
+        </max>
+        <!-- Wings level as the flight path falls from gamma-full to gamma-zero below
+             the horizon: a steep bank with the nose low is a spiral dive, and pulling
+             only tightens it. -->
+        <max>
+          <value> 0.0 </value>
+          <min>
+            <value> 1.0 </value>
+            <quotient>
+              <difference>
+                <property> flight-path/gamma-rad </property>
+                <property> ap/limit/gamma-zero-bank-rad </property>
+              </difference>
+              <difference>
+                <property> ap/limit/gamma-full-bank-rad </property>
+                <property> ap/limit/gamma-zero-bank-rad </property>
+              </difference>
+            </quotient>
+          </min>
+        </max>
         <!-- Wings level as the angle of attack goes from the protection value to
              alpha-bank-span beyond it: a stalling wing needs its lift vertical. -->
         <max>
@@ -246,10 +294,20 @@
 
     <!-- Speed protection: below the low-speed threshold (equivalent airspeed, so it
          follows the stall speed with altitude) a climb command becomes a descent that
-         trades height for airspeed; above the high-speed threshold, the reverse. -->
+         trades height for airspeed; above the high-speed threshold, the reverse.
+         Ground protection takes precedence over both. -->
     <fcs_function name="ap/climb-rate-cmd-fps">
       <function>
         <max>
+          <!-- Near the ground the descent rate shrinks with the height left above
+               ground-floor, whatever else is asked: height cannot be traded there. -->
+          <product>
+            <property> ap/gain/ground-descent-kp </property>
+            <difference>
+              <property> ap/limit/ground-floor-ft </property>
+              <property> position/h-agl-ft </property>
+            </difference>
+          </product>
           <min>
             <property> ap/climb-rate-request-fps </property>
             <product>
