@@ -28,7 +28,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState
 from sitl.failsafe import FailsafeMonitor, loiter_command
@@ -189,7 +189,13 @@ class BridgeResult:
 
 @runtime_checkable
 class TickObserver(Protocol):
-    """Sees every tick and event of a run (the truth recorder, a live viewer)."""
+    """Sees every tick and event of a run (the truth recorder, a live viewer).
+
+    An observer may also define ``on_commands(time_s, requests)``: it is then called just
+    before each ``on_tick`` with every vehicle's last valid requested command (a
+    VehicleCommand, before clamping; the flown one is ``state.flown``). Observers without
+    it cost nothing extra.
+    """
 
     def on_tick(self, time_s: float, states: Sequence[VehicleState], failsafe: Sequence[bool]) -> None: ...
 
@@ -250,6 +256,7 @@ class Bridge:
         self._systems = [_System(i, v, config, rates_hz) for i, v in enumerate(vehicles)]
         self._system_ids = frozenset(s.system_id for s in self._systems)
         self._observers: list[TickObserver] = list(observers)
+        self._command_observers: list[Any] = []  # those with on_commands, found when the run starts
         self._housekeeping = Housekeeping(
             [vehicle_parameters(s.system_id, s.vehicle.envelope, config.failsafe_timeout_s) for s in self._systems],
             [s.schedule for s in self._systems],
@@ -294,6 +301,7 @@ class Bridge:
             self._observers.append(
                 TruthRecorder(config.out_dir / "truth.npz", [s.name for s in self._systems], config.n_ticks + 1)
             )
+        self._command_observers = [o for o in self._observers if callable(getattr(o, "on_commands", None))]
         lockstep = config.clock == "lockstep"
         tick_s = config.tick_s
         wall_start_s = time.monotonic()
@@ -359,6 +367,10 @@ class Bridge:
     def _observe(self) -> None:
         states = tuple(self._states)  # observers may keep them; the list changes every tick
         failsafe = tuple(self._failsafe.active)
+        if self._command_observers:
+            requests = tuple(s.request for s in self._systems)
+            for observer in self._command_observers:
+                observer.on_commands(self._time_s, requests)
         for observer in self._observers:
             observer.on_tick(self._time_s, states, failsafe)
 
