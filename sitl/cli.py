@@ -1,4 +1,4 @@
-"""The ``formation`` command line: demo, validate, sitl, guide, run."""
+"""The ``formation`` command line: demo, validate, sitl, guide, run, plot."""
 
 from __future__ import annotations
 
@@ -29,6 +29,42 @@ def _connect_url(text: str) -> tuple[str, int]:
     raise argparse.ArgumentTypeError(f"expected udp:HOST:PORT (the bridge's endpoint), got {text!r}")
 
 
+def _rerun_url(text: str) -> str:
+    from sitl.rerun_log import check_connect_url
+
+    try:
+        return check_connect_url(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _rerun_output(args: argparse.Namespace, command: str, default_rrd: Path | None):
+    """The Rerun output the flags ask for (None for none); warns on stderr about a viewer
+    that can't be reached or spawned, and carries on with the rest."""
+    from sitl.rerun_log import RerunOutput, has_display, viewer_listening
+
+    spawn = args.spawn
+    if spawn and not has_display():
+        print(f"formation {command}: --spawn: no display to open a viewer on; not spawning one", file=sys.stderr)
+        spawn = False
+    if args.connect and not viewer_listening(args.connect):
+        print(f"formation {command}: --connect: no Rerun viewer is listening at {args.connect} "
+              "(start one with `rerun`); not streaming to it", file=sys.stderr)
+    rrd = Path(args.rrd) if args.rrd else default_rrd
+    output = RerunOutput(rrd_path=rrd, connect_url=args.connect, spawn=spawn)
+    return output if output.enabled else None
+
+
+def _add_rerun_flags(parser: argparse.ArgumentParser, rrd_help: str) -> None:
+    from sitl.rerun_log import DEFAULT_CONNECT_URL
+
+    parser.add_argument("--rrd", metavar="PATH", help=rrd_help)
+    parser.add_argument("--connect", nargs="?", const=DEFAULT_CONNECT_URL, type=_rerun_url, metavar="URL",
+                        help=f"stream the recording to a running Rerun viewer (default URL {DEFAULT_CONNECT_URL})")
+    parser.add_argument("--spawn", action="store_true",
+                        help="start a local Rerun viewer (loopback only) and stream to it; needs a display")
+
+
 def _demo(args: argparse.Namespace) -> int:
     from sitl import paper_example
 
@@ -54,8 +90,16 @@ def _validate(args: argparse.Namespace) -> int:
 def _sitl(args: argparse.Namespace) -> int:
     from sitl.bridge import Bridge, BridgeConfig
     from sitl.fleet import build_vehicles
+    from sitl.progress import ProgressFile
+    from sitl.rerun_log import RerunLogger
 
     mission = _load(args.mission)
+    observers: list = []
+    rerun = _rerun_output(args, "sitl", None)
+    if rerun is not None:
+        observers.append(RerunLogger(mission, rerun))
+    if args.progress_file:
+        observers.append(ProgressFile(Path(args.progress_file)))
     host, port = args.bind or (mission.sitl.bind_host, mission.sitl.bind_port)
     config = BridgeConfig(
         duration_s=mission.duration_s,
@@ -74,7 +118,7 @@ def _sitl(args: argparse.Namespace) -> int:
     )
     vehicles = build_vehicles(mission)
     try:
-        bridge = Bridge(vehicles, config)
+        bridge = Bridge(vehicles, config, observers)
         if args.port_file:
             Path(args.port_file).write_text(f"{bridge.port}\n")
         print(f"bridge: {len(vehicles)} vehicles on udp {host}:{bridge.port} ({config.clock})", file=sys.stderr)
@@ -105,19 +149,43 @@ def _guide(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from sitl.run import RunError, run_mission
+    from sitl.progress import ProgressBar
+    from sitl.run import RRD_NAME, RunError, run_mission
     from sitl.summary import table
 
     mission = _load(args.mission)
     out_dir = Path(args.out) if args.out else Path("runs") / mission.name
+    if args.no_rerun and (args.rrd or args.connect or args.spawn):
+        print("formation run: --no-rerun contradicts --rrd, --connect and --spawn", file=sys.stderr)
+        return 2
+    rerun = None if args.no_rerun else _rerun_output(args, "run", out_dir / RRD_NAME)
+    bar = ProgressBar(mission.duration_s)
     try:
-        result = run_mission(mission, out_dir, port=args.port, mutes=tuple(args.mute))
+        result = run_mission(mission, out_dir, port=args.port, mutes=tuple(args.mute), rerun=rerun,
+                             progress=bar if bar.enabled else None)
     except RunError as err:
+        bar.close()
         print(f"formation run: {err}", file=sys.stderr)
         return 1
+    bar.close()
     print(table(result.summary))
     print(f"run folder: {out_dir}")
+    if rerun is not None and rerun.rrd_path is not None:
+        print(f"rerun recording: {rerun.rrd_path} (view it with: rerun {rerun.rrd_path})")
     return 0 if result.summary["ok"] else 1
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from sitl.plot import PlotError, plot_run
+
+    try:
+        written = plot_run(Path(args.run_dir), Path(args.out) if args.out else None)
+    except PlotError as err:
+        print(f"formation plot: {err}", file=sys.stderr)
+        return 1
+    for path in written:
+        print(path)
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -144,7 +212,9 @@ def build_parser() -> argparse.ArgumentParser:
     sitl.add_argument("--clock", choices=("lockstep", "realtime"), help="override the mission's clock")
     sitl.add_argument("--speedup", type=float, help="real-time speed-up factor")
     sitl.add_argument("--out", help="folder for tlogs, truth.npz and bridge.json")
+    _add_rerun_flags(sitl, "write a Rerun recording of the run to PATH (.rrd)")
     sitl.add_argument("--port-file", help=argparse.SUPPRESS)
+    sitl.add_argument("--progress-file", help=argparse.SUPPRESS)
     sitl.set_defaults(handler=_sitl)
 
     guide = sub.add_parser("guide", help="run the formation guidance against a MAVLink endpoint")
@@ -161,7 +231,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--port", type=int, default=0, help="bridge UDP port on 127.0.0.1 (default: a free one)")
     run.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
                      help="link-loss drill: no setpoints to NAME in that window")
+    _add_rerun_flags(run, "where to write the Rerun recording (default RUN_FOLDER/run.rrd)")
+    run.add_argument("--no-rerun", action="store_true", help="record nothing for Rerun")
     run.set_defaults(handler=_run)
+
+    plot = sub.add_parser("plot", help="write PNG figures of a run folder (needs the 'plot' extra: matplotlib)")
+    plot.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by formation run")
+    plot.add_argument("--out", help="folder for the PNG files (default RUN_DIR/figures)")
+    plot.set_defaults(handler=_plot)
     return parser
 
 

@@ -1,18 +1,29 @@
 """``formation run``: the bridge and the guidance as two processes talking MAVLink on
-loopback, then the summary."""
+loopback, then the summary. The bridge process logs the run to Rerun (docs/rerun.md)."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
+import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from sitl.mission import Mission
+from sitl.progress import read_progress
+from sitl.rerun_log import RerunOutput
 from sitl.summary import summarize
+
+#: The recording's file name in a run folder when nothing else is asked for.
+RRD_NAME = "run.rrd"
+#: A copy of the mission file, so a run folder can be plotted on its own.
+MISSION_COPY = "mission.toml"
+PROGRESS_NAME = "progress"
 
 _PORT_WAIT_S = 120.0  # trimming many JSBSim aircraft takes a while before the bridge binds
 
@@ -34,25 +45,49 @@ def _command(*args: str) -> list[str]:
     return [sys.executable, "-m", "sitl.cli", *args]
 
 
+def rerun_output(out_dir: Path, rerun: RerunOutput | bool | None) -> RerunOutput | None:
+    """What ``run_mission(..., rerun=...)`` records: True means ``out_dir/run.rrd``."""
+    if rerun is True:
+        return RerunOutput(rrd_path=out_dir / RRD_NAME)
+    if rerun is None or rerun is False or not rerun.enabled:
+        return None
+    return rerun
+
+
 def run_mission(
     mission: Mission,
     out_dir: Path,
     port: int = 0,
     mutes: tuple[str, ...] = (),
     extra_bridge_args: tuple[str, ...] = (),
+    rerun: RerunOutput | bool | None = True,
+    progress: Callable[[float, float], None] | None = None,
 ) -> RunResult:
-    """Fly ``mission`` with a bridge and a guidance process; write summary.json into ``out_dir``."""
+    """Fly ``mission`` with a bridge and a guidance process; write summary.json into ``out_dir``.
+
+    rerun: True (the default) records ``out_dir/run.rrd``; a :class:`RerunOutput` says
+    where else to send the recording; False or None records nothing. progress: called
+    with (sim_time_s, bridge_wall_s) while the run goes on (see :class:`ProgressBar`).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     port_file = out_dir / "bridge.port"
     port_file.unlink(missing_ok=True)
-    for stale in ("truth.npz", "bridge.json", "guidance.npz", "guidance.json", "summary.json"):
+    progress_file = out_dir / PROGRESS_NAME
+    for stale in ("truth.npz", "bridge.json", "guidance.npz", "guidance.json", "summary.json",
+                  RRD_NAME, PROGRESS_NAME):
         (out_dir / stale).unlink(missing_ok=True)
+    source = Path(mission.path)
+    if source.is_file() and source.resolve() != (out_dir / MISSION_COPY).resolve():
+        shutil.copyfile(source, out_dir / MISSION_COPY)
+    output = rerun_output(out_dir, rerun)
+    rerun_args = output.sitl_args() if output is not None else ()
+    progress_args = ("--progress-file", str(progress_file)) if progress is not None else ()
     env = dict(os.environ)
     env.setdefault("PYTHONUNBUFFERED", "1")
     wall_start = time.perf_counter()
     bridge = subprocess.Popen(
         _command("sitl", mission.path, "--out", str(out_dir), "--bind", f"127.0.0.1:{port}",
-                 "--port-file", str(port_file), *extra_bridge_args),
+                 "--port-file", str(port_file), *rerun_args, *progress_args, *extra_bridge_args),
         stdout=subprocess.DEVNULL, stderr=open(out_dir / "bridge.log", "w"), env=env,
     )
     guide = None
@@ -71,6 +106,8 @@ def run_mission(
             stdout=subprocess.DEVNULL, stderr=open(out_dir / "guidance.log", "w"), env=env,
         )
         while (guide_rc := guide.poll()) is None and bridge.poll() is None:
+            if progress is not None and (shown := read_progress(progress_file)) is not None:
+                progress(*shown)
             time.sleep(0.05)
         if guide_rc is not None and guide_rc != 0:
             # the guidance failed: stop the bridge rather than let it time out tick by tick
@@ -96,3 +133,24 @@ def run_mission(
         summary["ok"] = False
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return RunResult(summary, bridge_rc, guide_rc)
+
+
+def logging_overhead(mission: Mission, out_dir: Path, repeats: int = 3) -> dict:
+    """Wall time of ``mission`` with Rerun logging over without, same mission, same process.
+
+    Runs alternate (with, without) ``repeats`` times into ``out_dir/with_rerun`` and
+    ``out_dir/without_rerun``, so machine noise hits both alike; the ratio is of the medians.
+    """
+    walls: dict[str, list[float]] = {"with_rerun": [], "without_rerun": []}
+    for _ in range(repeats):
+        for key, rerun in (("with_rerun", True), ("without_rerun", False)):
+            summary = run_mission(mission, out_dir / key, rerun=rerun).summary
+            walls[key].append(summary["wall_time_s"])
+    with_s, without_s = statistics.median(walls["with_rerun"]), statistics.median(walls["without_rerun"])
+    return {
+        "mission": mission.name,
+        "repeats": repeats,
+        "wall_with_rerun_s": walls["with_rerun"],
+        "wall_without_rerun_s": walls["without_rerun"],
+        "logging_overhead": with_s / without_s,
+    }
