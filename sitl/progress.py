@@ -80,12 +80,16 @@ class ProgressBar:
         self.show_after_s = show_after_s
         self._start_s = time.monotonic()
         self._drawn = 0  # characters on the line now
+        self._line = ""
 
     def __call__(self, sim_time_s: float, wall_s: float) -> None:
         """Show progress: ``sim_time_s`` simulated in ``wall_s`` of bridge wall time."""
         if not self.enabled or time.monotonic() - self._start_s < self.show_after_s:
             return
         line = format_progress(sim_time_s, self.duration_s, wall_s)
+        if line == self._line:
+            return
+        self._line = line
         self.stream.write("\r" + line.ljust(self._drawn))
         self.stream.flush()
         self._drawn = len(line)
@@ -96,6 +100,7 @@ class ProgressBar:
             self.stream.write("\r" + " " * self._drawn + "\r")
             self.stream.flush()
             self._drawn = 0
+            self._line = ""
 
 
 def format_progress(sim_time_s: float, duration_s: float, wall_s: float) -> str:
