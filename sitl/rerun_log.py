@@ -560,8 +560,14 @@ def default_blueprint(mission: Mission) -> Any:
     names = [v.name for v in mission.vehicles]
     followers = [m.name for m in mission.tree.followers if m.name in names]
 
+    whole_run = rrb.TimeAxis(  # the whole run, not a window around the time cursor
+        view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite()),
+    )
+
     def series(title: str, paths: Sequence[str]) -> Any:
-        return rrb.TimeSeriesView(origin="/vehicles", contents=[f"+ /vehicles/{p}/**" for p in paths], name=title)
+        contents = [f"+ /vehicles/{p}/**" for p in paths]
+        contents += [f"- /vehicles/{p}/flown" for p in paths]  # equal to the command unless clamped
+        return rrb.TimeSeriesView(origin="/vehicles", contents=contents, name=title, axis_x=whole_run)
 
     def per_vehicle(metric: str, who: Sequence[str]) -> list[str]:
         return [f"{name}/{metric}" for name in who]
@@ -586,5 +592,6 @@ def default_blueprint(mission: Mission) -> Any:
             rrb.Vertical(airspeed, more, row_shares=[1, 1]),
             column_shares=[3, 2],
         ),
+        rrb.TimePanel(timeline=TIMELINE),
         collapse_panels=False,
     )
