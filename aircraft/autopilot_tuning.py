@@ -21,15 +21,18 @@ class AutopilotTuning:
     (rudder per rad/s of yaw rate beyond its coordinated-turn value).
     Speed: speed_kp (throttle per m/s of airspeed error), speed_ki (throttle per m of
     accumulated airspeed error), climb_throttle (throttle per m/s of climb-rate command,
-    the power a climb takes).
+    the power a climb takes), accel_throttle (throttle per m/s^2 of commanded
+    acceleration, the rate of the airspeed command smoothed over 1 s and limited to
+    max_accel_mps2).
     Vertical: altitude_kp (climb-rate command per metre of altitude error, 1/s), climb_kp
     (rad of pitch per m/s of climb-rate error), climb_ki (rad of pitch per m of accumulated
     climb-rate error), pitch_kp (elevator per rad of pitch error), pitch_ki (elevator per
     rad*s of pitch error), pitch_kd (elevator per rad/s of pitch rate).
     Integration bands, so large steps do not wind the integrators up: the track-rate
-    and aileron integrals hold while the roll rate exceeds roll_rate_band_rps; the
-    airspeed, climb-rate and pitch integrals hold while their error exceeds
-    speed_band_mps, climb_band_mps, pitch_band_rad.
+    and aileron integrals hold while the roll rate exceeds roll_rate_band_rps, the
+    airspeed integral while the airspeed changes faster than speed_rate_band_mps2 (so
+    none of them can stall on a steady error); the climb-rate and pitch integrals hold
+    while their error exceeds climb_band_mps, pitch_band_rad.
     Protection, from the 1-g stall equivalent airspeed Vs (stall_equivalent_airspeed_mps,
     from trim sweeps): bank is reduced so that Ve >= bank_stall_margin * Vs * sqrt(n), n
     the load factor; the airspeed target never drops below floor_stall_margin * Vs (as
@@ -60,6 +63,7 @@ class AutopilotTuning:
     speed_kp: float
     speed_ki: float
     climb_throttle: float
+    accel_throttle: float
     altitude_kp: float
     climb_kp: float
     climb_ki: float
@@ -68,7 +72,8 @@ class AutopilotTuning:
     pitch_kd: float
     stall_equivalent_airspeed_mps: float
     roll_rate_band_rps: float = 0.05
-    speed_band_mps: float = 1.0
+    speed_rate_band_mps2: float = 0.2
+    max_accel_mps2: float = 1.0
     climb_band_mps: float = 1.0
     pitch_band_rad: float = 0.05
     bank_margin_rad: float = 0.087
@@ -105,8 +110,8 @@ TUNINGS: dict[str, AutopilotTuning] = {
         yaw_rate_kp=5.0,
         speed_kp=0.075,
         speed_ki=0.01,
-        speed_band_mps=1.0,
         climb_throttle=0.05,
+        accel_throttle=0.25,
         altitude_kp=0.5,
         climb_kp=0.0675,
         climb_ki=0.03,
@@ -128,8 +133,8 @@ TUNINGS: dict[str, AutopilotTuning] = {
         yaw_rate_kp=5.0,
         speed_kp=0.15,
         speed_ki=0.01,
-        speed_band_mps=1.0,
         climb_throttle=0.15,
+        accel_throttle=0.4,
         altitude_kp=0.5,
         climb_kp=0.0675,
         climb_ki=0.04,

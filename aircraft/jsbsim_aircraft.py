@@ -187,7 +187,7 @@ class JSBSimAircraft:
         fdm["ap/limit/max-pitch-rad"] = tuning.max_pitch_rad
         fdm["ap/limit/min-pitch-rad"] = tuning.min_pitch_rad
         fdm["ap/limit/roll-rate-band-rps"] = tuning.roll_rate_band_rps
-        fdm["ap/limit/speed-band-fps"] = tuning.speed_band_mps / FT_M
+        fdm["ap/limit/speed-rate-band-fps2"] = tuning.speed_rate_band_mps2 / FT_M
         fdm["ap/limit/climb-band-fps"] = tuning.climb_band_mps / FT_M
         fdm["ap/limit/pitch-band-rad"] = tuning.pitch_band_rad
         # Gains per metre become gains per foot.
@@ -202,6 +202,8 @@ class JSBSimAircraft:
         fdm["ap/gain/speed-kp"] = tuning.speed_kp * FT_M
         fdm["ap/gain/speed-ki"] = tuning.speed_ki * FT_M
         fdm["ap/gain/climb-throttle"] = tuning.climb_throttle * FT_M
+        fdm["ap/gain/accel-throttle"] = tuning.accel_throttle * FT_M
+        fdm["ap/limit/max-accel-fps2"] = tuning.max_accel_mps2 / FT_M
         fdm["ap/gain/altitude-kp"] = tuning.altitude_kp
         fdm["ap/gain/climb-kp"] = tuning.climb_kp * FT_M
         fdm["ap/gain/climb-ki"] = tuning.climb_ki * FT_M

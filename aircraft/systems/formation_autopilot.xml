@@ -55,7 +55,7 @@
   <property value="0.35"> ap/limit/max-pitch-rad </property>
   <property value="-0.3"> ap/limit/min-pitch-rad </property>
   <property value="0.05"> ap/limit/roll-rate-band-rps </property>
-  <property value="3.0"> ap/limit/speed-band-fps </property>
+  <property value="0.66"> ap/limit/speed-rate-band-fps2 </property>
   <property value="3.0"> ap/limit/climb-band-fps </property>
   <property value="0.05"> ap/limit/pitch-band-rad </property>
 
@@ -70,6 +70,8 @@
   <property value="0.015"> ap/gain/speed-kp </property>
   <property value="0.003"> ap/gain/speed-ki </property>
   <property value="0.015"> ap/gain/climb-throttle </property>
+  <property value="0.08"> ap/gain/accel-throttle </property>
+  <property value="3.0"> ap/limit/max-accel-fps2 </property>
   <property value="0.2"> ap/gain/altitude-kp </property>
   <property value="0.01"> ap/gain/climb-kp </property>
   <property value="0.005"> ap/gain/climb-ki </property>
@@ -116,6 +118,12 @@
     </pid>
     <pid name="ap/accel-east-fps2">
       <input> velocities/v-east-fps </input>
+      <kp> 0 </kp>
+      <ki> 0 </ki>
+      <kd> 1 </kd>
+    </pid>
+    <pid name="ap/airspeed-rate-fps2">
+      <input> velocities/vtrue-fps </input>
       <kp> 0 </kp>
       <ki> 0 </ki>
       <kd> 1 </kd>
@@ -598,6 +606,24 @@
 
   <channel name="ap-speed" execute="ap/engaged" execrate="4">
 
+    <!-- The rate of the airspeed command, smoothed over a second: the thrust an
+         acceleration takes is fed forward, so a ramp is flown without lag. Guidance
+         sends new commands at 10-20 Hz; the lag filter turns their steps into a rate. -->
+    <pid name="ap/airspeed-cmd-rate-raw-fps2">
+      <input> ap/airspeed-target-fps </input>
+      <kp> 0 </kp>
+      <ki> 0 </ki>
+      <kd> 1 </kd>
+    </pid>
+    <lag_filter name="ap/airspeed-cmd-rate-fps2">
+      <input> ap/airspeed-cmd-rate-raw-fps2 </input>
+      <c1> 1.0 </c1>
+      <clipto>
+        <min> -ap/limit/max-accel-fps2 </min>
+        <max> ap/limit/max-accel-fps2 </max>
+      </clipto>
+    </lag_filter>
+
     <summer name="ap/airspeed-error-fps">
       <input> ap/airspeed-target-fps </input>
       <input> -velocities/vtrue-fps </input>
@@ -619,19 +645,25 @@
             <property> ap/gain/climb-throttle </property>
             <property> ap/climb-rate-cmd-fps </property>
           </product>
+          <product>
+            <property> ap/gain/accel-throttle </property>
+            <property> ap/airspeed-cmd-rate-fps2 </property>
+          </product>
           <property> ap/throttle-correction-norm </property>
         </sum>
       </function>
     </fcs_function>
 
-    <!-- Hold the integral for large errors and while the throttle is at a stop with the
-         error pushing further into it. -->
+    <!-- Hold the integral while the airspeed is still changing fast (a step response,
+         not a model error) and while the throttle is at a stop with the error pushing
+         further into it. Once the airspeed settles it integrates whatever the error, so
+         no steady error can outlast it. -->
     <fcs_function name="ap/throttle-hold">
       <function>
         <or>
           <gt>
-            <abs> <property> ap/airspeed-error-fps </property> </abs>
-            <property> ap/limit/speed-band-fps </property>
+            <abs> <property> ap/airspeed-rate-fps2 </property> </abs>
+            <property> ap/limit/speed-rate-band-fps2 </property>
           </gt>
           <and>
             <gt> <property> ap/throttle-request-norm </property> <value> 1.0 </value> </gt>
