@@ -7,8 +7,9 @@ second of wall time, and when the run ends, it sends everything new with
 distances and relative positions are derived from the truth with the mission's tree,
 as :mod:`sitl.summary` does, so the viewer and summary.json agree.
 
-Rerun itself is imported at the first tick, not at construction: the bridge process
-then pays for it while the guidance process is still starting.
+Setting Rerun up (importing it takes a few tenths of a second) starts at the first tick
+in a background thread, while the guidance process is still starting; ticks are only
+buffered until it is done, so the run never waits for it.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -241,6 +243,8 @@ class RerunLogger:
         self._events: list[tuple[float, str, str, str]] = []
         self._rr: Any = None
         self._rec: Any = None
+        self._setup: threading.Thread | None = None
+        self._setup_error: BaseException | None = None
         self._last_flush_wall_s = 0.0
         self._closed = False
 
@@ -251,8 +255,8 @@ class RerunLogger:
         self._requests = requests
 
     def on_tick(self, time_s: float, states: Sequence[VehicleState], failsafe: Sequence[bool]) -> None:
-        if self._rec is None:
-            self._start()
+        if self._setup is None:
+            self._begin_setup()
         row = self._rows
         if row == len(self._time_s):
             self._grow()
@@ -284,7 +288,7 @@ class RerunLogger:
         ]
         self._rows = row + 1
         now_s = time.monotonic()
-        if now_s - self._last_flush_wall_s >= self.flush_interval_s:
+        if now_s - self._last_flush_wall_s >= self.flush_interval_s and not self._setup.is_alive():  # type: ignore[union-attr]
             self._flush()
             self._last_flush_wall_s = now_s
 
@@ -296,10 +300,10 @@ class RerunLogger:
         if self._closed:
             return
         self._closed = True
-        if self._rec is None:
+        if self._setup is None:
             if self._rows == 0 and not self._events:
                 return
-            self._start()
+            self._begin_setup()
         self._flush(final=True)
         self._log_convergence()
         self._send_events()
@@ -310,6 +314,24 @@ class RerunLogger:
         self._rec.disconnect()
 
     # ---- setup ---------------------------------------------------------------------
+
+    def _begin_setup(self) -> None:
+        self._setup = threading.Thread(target=self._run_setup, name="rerun-setup", daemon=True)
+        self._setup.start()
+        self._last_flush_wall_s = time.monotonic()
+
+    def _run_setup(self) -> None:
+        try:
+            self._start()
+        except BaseException as err:  # handed to the bridge's thread at the first send
+            self._setup_error = err
+
+    def _ready(self) -> None:
+        """Wait for the setup thread; raise what it raised."""
+        assert self._setup is not None
+        self._setup.join()
+        if self._setup_error is not None:
+            raise self._setup_error
 
     def _start(self) -> None:
         import rerun as rr
@@ -342,7 +364,6 @@ class RerunLogger:
         rec.send_recording_name(self.mission.name)
         self._rec = rec
         self._log_static()
-        self._last_flush_wall_s = time.monotonic()
 
     def _log_static(self) -> None:
         rr, rec = self._rr, self._rec
@@ -413,6 +434,7 @@ class RerunLogger:
 
     def _flush(self, final: bool = False) -> None:
         """Send rows [_sent_rows, _rows) and the pending events."""
+        self._ready()
         start, stop = self._sent_rows, self._rows
         if stop > start:
             self._send_series(start, stop)
