@@ -47,6 +47,11 @@ SENSORS = (
     | mavlink.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
     | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
 )
+#: Health bits: every present sensor, plus the geofence reported healthy though absent,
+#: as autopilots do (a ground station reads a clear geofence health bit as a breach).
+SENSORS_HEALTH = SENSORS | mavlink.MAV_SYS_STATUS_GEOFENCE
+CUSTOM_MODE_GUIDED = 15  # ArduPlane GUIDED
+CUSTOM_MODE_LOITER = 12  # ArduPlane LOITER
 GPS_SATELLITES = 10
 GPS_DOP_CENTI = 100  # HDOP/VDOP 1.0
 _INT32_MIN, _INT32_MAX = -(1 << 31), (1 << 31) - 1
@@ -188,7 +193,7 @@ class TelemetryEncoder:
             elif name == "HEARTBEAT":
                 packet = _HEARTBEAT.frame(mav, *heartbeat_fields(failsafe))
             elif name == "SYS_STATUS":
-                packet = _SYS_STATUS.frame(mav, SENSORS, SENSORS, SENSORS, 0, 0xFFFF, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+                packet = _SYS_STATUS.frame(mav, SENSORS, SENSORS, SENSORS_HEALTH, 0, 0xFFFF, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0, 0)
             elif name == "SYSTEM_TIME":
                 packet = _SYSTEM_TIME.frame(mav, self.start_unix_us + int(round(time_s * 1e6)), time_boot_ms)
             elif name == "HOME_POSITION":
@@ -215,9 +220,13 @@ class TelemetryEncoder:
 
 
 def heartbeat_fields(failsafe: bool) -> tuple[int, ...]:
-    """HEARTBEAT fields: a guided, armed fixed-wing; CRITICAL while in failsafe."""
+    """HEARTBEAT fields: a guided, armed fixed-wing; CRITICAL while in failsafe.
+
+    custom_mode uses ArduPlane's numbers, which ground stations show for a fixed wing:
+    GUIDED while following setpoints, LOITER in the failsafe's constant-bank loiter."""
     status = mavlink.MAV_STATE_CRITICAL if failsafe else mavlink.MAV_STATE_ACTIVE
-    return (mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, BASE_MODE, 0, status, 3)
+    mode = CUSTOM_MODE_LOITER if failsafe else CUSTOM_MODE_GUIDED
+    return (mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, BASE_MODE, mode, status, 3)
 
 
 def pitch_estimate_rad(state: VehicleState) -> float:

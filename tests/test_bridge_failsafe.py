@@ -132,6 +132,9 @@ def test_failsafe_is_announced(gap_flight):
     critical, active = mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_ACTIVE
     assert heartbeats == [active, active, active, critical, critical, critical, active, active]
     assert {m.system_status for m in client.of("HEARTBEAT", 2)} == {active}
+    # ground stations show ArduPlane's mode names: GUIDED (15) on setpoints, LOITER (12) in failsafe
+    modes = [m.custom_mode for m in client.of("HEARTBEAT", 1)]
+    assert modes == [15, 15, 15, 12, 12, 12, 15, 15]
     texts = [(m.severity, m.text) for m in client.of("STATUSTEXT", 1)]
     assert texts[0][0] == mavlink.MAV_SEVERITY_CRITICAL and texts[0][1].startswith("failsafe")
     assert texts[1] == (mavlink.MAV_SEVERITY_NOTICE, "failsafe cleared: setpoints resumed")
