@@ -172,7 +172,10 @@ def test_heartbeat_and_status(flight):
             assert m.system_status == mavlink.MAV_STATE_ACTIVE  # setpoints every tick: no failsafe
         for m in client.of("SYS_STATUS", system_id):
             assert m.onboard_control_sensors_present & mavlink.MAV_SYS_STATUS_SENSOR_GPS
-            assert m.onboard_control_sensors_health == m.onboard_control_sensors_present
+            # every present sensor healthy; the absent geofence healthy too (no false breach)
+            assert m.onboard_control_sensors_health == (
+                m.onboard_control_sensors_present | mavlink.MAV_SYS_STATUS_GEOFENCE
+            )
         texts = [m.text for m in client.of("STATUSTEXT", system_id)]
         assert texts == ["mission end"]
 
