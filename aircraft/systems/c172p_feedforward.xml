@@ -8,7 +8,7 @@
   Outputs: ap/ff/alpha-rad, ap/ff/elevator-norm, ap/ff/throttle-norm.
 -->
 <system name="formation-feedforward-c172p">
-  <channel name="ap-feedforward" execrate="4">
+  <channel name="ap-feedforward" execrate="8">
     <fcs_function name="ap/ff/bank-abs-rad">
       <function> <abs> <property> attitude/phi-rad </property> </abs> </function>
     </fcs_function>
