@@ -49,6 +49,7 @@ def hostile_sequence(v: float, h: float) -> list[tuple[float, float, float, floa
         (INF, -INF, -INF, 20.0),  # infinities
         (1e9, 50.0, -1e9, 20.0),  # fastest, turning, diving to the floor
         (0.0, 0.0, 1e9, 30.0),  # slow climb to the ceiling
+        (0.0, 50.0, -1e9, 150.0),  # slowest, steepest turn, down to the floor and there
     ]
 
 
