@@ -3,8 +3,9 @@
 The aircraft is one of the models shipped with the ``jsbsim`` package (``c172p`` by
 default, ``J3Cub``), trimmed in level still-air flight at construction, and flown by the
 inner-loop autopilot of ``aircraft/systems/formation_autopilot.xml``, which runs inside
-JSBSim at the physics rate. Python only writes three command properties when a command
-arrives and reads the state after each :meth:`JSBSimAircraft.advance`.
+JSBSim (its loops at a half and a quarter of the physics rate). Python only writes three
+command properties when a command arrives and reads the state after each
+:meth:`JSBSimAircraft.advance`. How it works and how well: docs/aircraft.md.
 
 Positions are in the NED frame tangent to the ellipsoid at the home point
 (:mod:`aircraft.local_frame`); altitude is above home, and home is ground level (the
@@ -26,9 +27,9 @@ from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState, steps_f
 from guidance.se2 import wrap_angle
 
 FT_M = 0.3048  # metres per foot
-MIN_TRIM_HEIGHT_M = 20.0
+MIN_TRIM_HEIGHT_M = 20.0  # JSBSim's trim fails (or crashes) with the wheels near the ground
 MAX_AUTOPILOT_BANK_RAD = math.radians(60.0)  # whatever the envelope allows (load factor 2)
-ENGAGE_WARMUP_STEPS = 4  # the slowest autopilot channel before engagement runs every 4 steps  # JSBSim's trim fails (or crashes) with the wheels near the ground
+ENGAGE_WARMUP_STEPS = 4  # steps between two runs of the slowest channel that must be current
 
 
 # Read for every state, in the order _read_state unpacks them.
@@ -271,6 +272,8 @@ class JSBSimAircraft:
 
     def close(self) -> None:
         """Release the JSBSim instance; the vehicle cannot fly afterwards."""
+        self._state_getters = self._command_setters = ()
+        self._sigma_getter = None
         self._fdm = None
 
     # -- extras ---------------------------------------------------------------------

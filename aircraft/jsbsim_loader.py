@@ -3,10 +3,12 @@
 JSBSim's bundled aircraft files belong to the installed ``jsbsim`` package and are never
 changed or copied into this repository. To attach the autopilot systems
 (``aircraft/systems/<model>_feedforward.xml`` and ``formation_autopilot.xml``) JSBSim
-needs an aircraft file that names them, so a derived copy of the model's file is written, once per process and model, into a
-private temporary folder that is removed at exit; the other files of the model folder
-(engines, systems) are linked next to it. The derived file also drops any ``<output>``
-element, so nothing is ever written into the package folder or the working directory.
+needs an aircraft file that names them (``FGFDMExec`` has no call to add a system to a
+loaded model), so a derived copy of the model's file is written, once per process and
+model, into a private temporary folder that is removed at exit; the other files of the
+model folder (engines, systems) are linked next to it. The derived file also drops any
+``<output>`` element, so nothing is ever written into the package folder or the working
+directory.
 
 JSBSim prints about 600 lines per load unless ``JSBSIM_DEBUG=0`` is in the environment
 before the first ``FGFDMExec`` and the debug level is 0; this module does both. Messages
@@ -44,8 +46,14 @@ def _private_dir() -> Path:
     global _work_dir
     if _work_dir is None:
         _work_dir = Path(tempfile.mkdtemp(prefix="formation-jsbsim-"))
-        atexit.register(shutil.rmtree, _work_dir, ignore_errors=True)
+        atexit.register(_remove_private_dir, _work_dir, os.getpid())
     return _work_dir
+
+
+def _remove_private_dir(path: Path, owner_pid: int) -> None:
+    # A forked child inherits the exit handler; only the creating process removes it.
+    if os.getpid() == owner_pid:
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def feedforward_system(model: str) -> str:

@@ -4,9 +4,10 @@ North and east are coordinates in the plane tangent to the ellipsoid at home (an
 Earth-fixed Cartesian frame, so horizontal distances and bearings from home are exact to
 well under a centimetre over 10 km). Altitude is the height above the ellipsoid minus
 the home height, not minus the tangent-plane down coordinate: 10 km from home the plane
-lies 7.8 m above the ground, and aircraft fly heights, not planes. Velocities and headings
-given in the NED frame at the aircraft are rotated into the home frame, so that the
-position's rate of change is the velocity exactly.
+lies 7.8 m above the ground, and aircraft fly heights, not planes. Velocities are
+rotated from ECEF into the home frame (so the position's rate of change is the velocity
+exactly) and headings measured from local north are corrected by the convergence of the
+meridians.
 
 All angles in radians unless a name says ``_deg``; lengths in metres.
 """
@@ -103,14 +104,6 @@ class LocalFrame:
         """Tangent-plane (north, east, down), m, of an ECEF position."""
         h = self._home_ecef
         return _apply(self._to_home_ned, (x_m - h[0], y_m - h[1], z_m - h[2]))
-
-    def vector_from_ecef(self, x: float, y: float, z: float) -> Vector3:
-        """An ECEF vector (velocity, direction) in home NED axes."""
-        return _apply(self._to_home_ned, (x, y, z))
-
-    def vector_from_local_ned(self, lat_rad: float, lon_rad: float, v: Vector3) -> Vector3:
-        """A vector given in the NED axes at (lat, lon), in home NED axes."""
-        return _apply(self._to_home_ned, _apply_transposed(ecef_to_ned_rotation(lat_rad, lon_rad), v))
 
     def heading_from_local(self, lat_rad: float, lon_rad: float, heading_rad: float) -> float:
         """A heading measured from local north at (lat, lon), measured from home north.

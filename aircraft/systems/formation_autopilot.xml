@@ -3,8 +3,8 @@
   Inner-loop autopilot of the formation toolkit: flies (true airspeed, air-relative
   track rate, altitude) commands. aircraft/jsbsim_loader.py attaches it to the model
   together with the model's feed-forward tables (<model>_feedforward.xml, loaded first),
-  so the loops run inside JSBSim at the physics rate and Python only writes the
-  ap/*-cmd-* properties at the guidance rate. JSBSim units inside: ft, ft/s, rad, s.
+  so the loops run inside JSBSim and Python only writes the ap/*-cmd-* properties at the
+  guidance rate. JSBSim units inside: ft, ft/s, rad, s. Description: docs/aircraft.md.
 
   Inputs (written by aircraft/jsbsim_aircraft.py):
     ap/airspeed-cmd-fps    true airspeed command
@@ -16,20 +16,26 @@
   (aircraft/autopilot_tuning.py); the values below are placeholders. The integrators
   are preset from the trim through their initial-integrator-value properties.
 
-  Loops (each feed-forward plus a feedback correction):
+  Loops (each a feed-forward plus a feedback correction):
     lateral   bank = atan(v omega / g) + PI(track-rate error), limited; aileron from
               bank error (PI) with roll-rate damping; rudder nulls sideslip (PI) and damps
               yaw rate about its coordinated-turn value.
-    speed     throttle = table(Ve, h) + k * climb-rate command + PI(airspeed error).
-    vertical  climb-rate command = k * altitude error, limited, and turned into a
-              descent (ascent) when the airspeed falls below (rises above) its band;
-              pitch = alpha_table * cos(phi) + climb angle + PI(climb-rate error);
-              elevator = table + PI(pitch error) with pitch-rate damping.
-  Integrators only run while their error is small (conditional integration) and the
-  output they feed is not at a limit, so large steps do not wind them up.
+    speed     throttle = tables(Ve, h, bank) + k * climb-rate command + k * commanded
+              acceleration + PI(airspeed error), the airspeed kept above a stall floor.
+    vertical  climb-rate command = k * altitude error, limited, turned into a descent
+              (ascent) when the airspeed falls below (rises above) its band, and capped
+              near the ground; pitch = alpha_table * cos(phi) + climb angle + PI(climb-rate
+              error), limited by an angle-of-attack bound; elevator = table + PI(pitch
+              error) with pitch-rate damping.
+  Integrators hold while their loop is in a transient (roll rate, airspeed rate, large
+  climb or pitch error) or their output is at a limit, so large steps do not wind them up.
+
+  Channel rates at 120 Hz physics: inner attitude loops 60 Hz (execrate 2), outer loops,
+  limits and measurements 30 Hz (4), mixture 4 Hz (30); the feed-forward tables 15 Hz.
 
   Outputs: fcs/aileron-cmd-norm, fcs/rudder-cmd-norm, fcs/throttle-cmd-norm,
-  fcs/elevator-cmd-norm (the aircraft's fcs/pitch-trim-cmd-norm is zeroed on engagement).
+  fcs/elevator-cmd-norm (the aircraft's fcs/pitch-trim-cmd-norm is zeroed on engagement),
+  fcs/mixture-cmd-norm, simulation/models/FGGroundReactions/enabled.
   Diagnostics: ap/track-rate-rps (measured air-relative track rate), ap/bank-cmd-rad,
   ap/bank-limit-rad, ap/climb-rate-cmd-fps, ap/pitch-cmd-rad.
 -->
@@ -172,7 +178,7 @@
   <!-- Limits and outer-loop commands change slowly: 30 Hz at 120 Hz physics. Runs
        always, so its outputs are current when the inner loops engage. -->
   <channel name="ap-outer" execrate="4">
-    <!-- The landing-gear contact model (a tenth of a step's cost) only matters near
+    <!-- The landing-gear contact model (a fifth of a step's cost) only matters near
          the ground: it runs below 100 ft (30 m) above the terrain, which is always
          reached before contact, even in a 25 m/s dive between two updates. -->
     <switch name="ap/ground-contact-enabled">
