@@ -16,6 +16,29 @@ GRAVITY_MPS2 = 9.80665
 
 
 @dataclass(frozen=True)
+class FlownCommand:
+    """The command a vehicle actually flies after envelope clamping."""
+
+    airspeed_mps: float
+    turn_rate_rps: float
+    altitude_m: float
+    airspeed_clamped: bool = False
+    turn_rate_clamped: bool = False
+    altitude_clamped: bool = False
+    rejected_non_finite: bool = False
+
+    @property
+    def clamped(self) -> bool:
+        """True when any part of the request was changed to fit the envelope."""
+        return (
+            self.airspeed_clamped
+            or self.turn_rate_clamped
+            or self.altitude_clamped
+            or self.rejected_non_finite
+        )
+
+
+@dataclass(frozen=True)
 class Envelope:
     """Limits for one aircraft type.
 
@@ -47,12 +70,14 @@ class Envelope:
             raise ValueError(f"max_climb_rate_mps must be positive, got {self.max_climb_rate_mps}")
         if not self.min_altitude_m < self.max_altitude_m:
             raise ValueError("min_altitude_m must be below max_altitude_m")
+        tan_max_bank = None if self.max_bank_rad is None else math.tan(self.max_bank_rad)
+        object.__setattr__(self, "_tan_max_bank", tan_max_bank)  # clamp() runs every tick
 
     def max_turn_rate_rps(self, airspeed_mps: float) -> float:
         """Coordinated-turn limit g tan(phi_max) / v at ``airspeed_mps`` (inf when unbounded)."""
-        if self.max_bank_rad is None:
+        if self._tan_max_bank is None:
             return math.inf
-        return GRAVITY_MPS2 * math.tan(self.max_bank_rad) / max(airspeed_mps, 1e-9)
+        return GRAVITY_MPS2 * self._tan_max_bank / max(airspeed_mps, 1e-9)
 
     def clamp(
         self,
@@ -60,34 +85,27 @@ class Envelope:
         turn_rate_rps: float,
         altitude_m: float,
         fallback: tuple[float, float, float],
-    ) -> "FlownCommand":
+    ) -> FlownCommand:
         """Fit a request into the envelope.
 
         A non-finite component is replaced by the matching ``fallback`` value (the
         command flown before), and the replacement is flagged; it is never flown.
         """
-        from aircraft.vehicle import FlownCommand
-
-        non_finite = False
-        values = [airspeed_mps, turn_rate_rps, altitude_m]
-        for k, value in enumerate(values):
-            if not math.isfinite(value):
-                values[k] = fallback[k]
-                non_finite = True
-        v, w, h = values
+        isfinite = math.isfinite
+        v, w, h = airspeed_mps, turn_rate_rps, altitude_m
+        non_finite = not (isfinite(v) and isfinite(w) and isfinite(h))
+        if non_finite:
+            v = v if isfinite(v) else fallback[0]
+            w = w if isfinite(w) else fallback[1]
+            h = h if isfinite(h) else fallback[2]
         v_flown = min(max(v, self.min_airspeed_mps), self.max_airspeed_mps)
-        w_max = self.max_turn_rate_rps(v_flown)
-        w_flown = min(max(w, -w_max), w_max)
+        if self._tan_max_bank is None:
+            w_flown = w
+        else:
+            w_max = GRAVITY_MPS2 * self._tan_max_bank / max(v_flown, 1e-9)
+            w_flown = min(max(w, -w_max), w_max)
         h_flown = min(max(h, self.min_altitude_m), self.max_altitude_m)
-        return FlownCommand(
-            airspeed_mps=v_flown,
-            turn_rate_rps=w_flown,
-            altitude_m=h_flown,
-            airspeed_clamped=v_flown != v,
-            turn_rate_clamped=w_flown != w,
-            altitude_clamped=h_flown != h,
-            rejected_non_finite=non_finite,
-        )
+        return FlownCommand(v_flown, w_flown, h_flown, v_flown != v, w_flown != w, h_flown != h, non_finite)
 
 
 UNBOUNDED_UNICYCLE = Envelope(stall_airspeed_mps=0.0, min_airspeed_mps=0.0, max_airspeed_mps=1e6)

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from aircraft.envelope import Envelope
+from aircraft.envelope import Envelope, FlownCommand
 
 
 @dataclass(frozen=True)
@@ -30,29 +30,6 @@ class VehicleCommand:
     airspeed_mps: float
     turn_rate_rps: float
     altitude_m: float
-
-
-@dataclass(frozen=True)
-class FlownCommand:
-    """The command a vehicle actually flies after envelope clamping."""
-
-    airspeed_mps: float
-    turn_rate_rps: float
-    altitude_m: float
-    airspeed_clamped: bool = False
-    turn_rate_clamped: bool = False
-    altitude_clamped: bool = False
-    rejected_non_finite: bool = False
-
-    @property
-    def clamped(self) -> bool:
-        """True when any part of the request was changed to fit the envelope."""
-        return (
-            self.airspeed_clamped
-            or self.turn_rate_clamped
-            or self.altitude_clamped
-            or self.rejected_non_finite
-        )
 
 
 @dataclass(frozen=True)
@@ -86,9 +63,14 @@ class VehicleState:
     flown: FlownCommand
 
     def __post_init__(self) -> None:
-        for name in ("time_s", "north_m", "east_m", "altitude_m", "heading_rad", "airspeed_mps"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"VehicleState.{name} must be finite, got {getattr(self, name)!r}")
+        isfinite = math.isfinite  # one expression on the hot path; names only when it fails
+        if not (
+            isfinite(self.time_s) and isfinite(self.north_m) and isfinite(self.east_m)
+            and isfinite(self.altitude_m) and isfinite(self.heading_rad) and isfinite(self.airspeed_mps)
+        ):
+            for name in ("time_s", "north_m", "east_m", "altitude_m", "heading_rad", "airspeed_mps"):
+                if not isfinite(getattr(self, name)):
+                    raise ValueError(f"VehicleState.{name} must be finite, got {getattr(self, name)!r}")
 
 
 @runtime_checkable

@@ -3,7 +3,8 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sitl.geodesy import EARTH_RADIUS_M, degrees_e7, geodetic_to_ned, ned_to_geodetic
+from aircraft.local_frame import ecef_to_geodetic, ecef_to_ned_rotation, geodetic_to_ecef
+from sitl.geodesy import degrees_e7, geodetic_to_ned, ned_to_geodetic, radii_of_curvature_m
 
 HOME = (47.397742, 8.545594)
 
@@ -15,14 +16,32 @@ def test_home_maps_to_home():
 def test_north_moves_latitude_only():
     lat, lon = ned_to_geodetic(1000.0, 0.0, *HOME)
     assert lon == HOME[1]
-    assert math.isclose(lat - HOME[0], math.degrees(1000.0 / EARTH_RADIUS_M), rel_tol=1e-12)
+    meridional_m, _ = radii_of_curvature_m(HOME[0])
+    # to first order, metres over the meridional radius (second-order terms: ~1e-7 at 1 km)
+    assert math.isclose(lat - HOME[0], math.degrees(1000.0 / meridional_m), rel_tol=1e-6)
 
 
-def test_east_degree_grows_with_latitude():
-    # one metre east is more longitude at 60 deg than at the equator, by 1/cos(lat)
-    _, lon_equator = ned_to_geodetic(0.0, 1000.0, 0.0, 0.0)
-    _, lon_60 = ned_to_geodetic(0.0, 1000.0, 60.0, 0.0)
-    assert math.isclose(lon_60, 2.0 * lon_equator, rel_tol=1e-12)
+def test_radii_of_curvature_of_wgs84():
+    # at the equator the meridional radius is a (1 - e^2) and the normal one a; at the pole both a / sqrt(1 - e^2)
+    assert radii_of_curvature_m(0.0) == (6_378_137.0 * (1 - 6.694379990141317e-3), 6_378_137.0)
+    assert math.isclose(radii_of_curvature_m(90.0)[0], radii_of_curvature_m(90.0)[1], rel_tol=1e-12)
+
+
+@given(st.floats(-10_000, 10_000), st.floats(-10_000, 10_000), st.floats(-70, 70))
+@settings(max_examples=100, derandomize=True)
+def test_map_position_agrees_with_the_ellipsoid(north_m, east_m, home_lat_deg):
+    # the simulator's NED is the plane tangent to WGS-84 at home: the ground point below a
+    # tangent-plane position must land within centimetres of where the map puts it
+    lat0, lon0 = math.radians(home_lat_deg), math.radians(8.5)
+    home = geodetic_to_ecef(lat0, lon0, 0.0)
+    rows = ecef_to_ned_rotation(lat0, lon0)
+    ecef = [home[i] + rows[0][i] * north_m + rows[1][i] * east_m for i in range(3)]
+    lat, lon, _ = ecef_to_geodetic(*ecef)
+    map_lat, map_lon = ned_to_geodetic(north_m, east_m, home_lat_deg, 8.5)
+    _, normal_m = radii_of_curvature_m(home_lat_deg)
+    error_north_m = math.radians(map_lat - math.degrees(lat)) * normal_m
+    error_east_m = math.radians(map_lon - math.degrees(lon)) * normal_m * math.cos(lat)
+    assert math.hypot(error_north_m, error_east_m) < 0.05
 
 
 @settings(max_examples=200, derandomize=True)
