@@ -45,6 +45,9 @@ DEFAULT_CONNECT_URL = f"rerun+http://127.0.0.1:{DEFAULT_VIEWER_PORT}/proxy"
 _URL_SCHEMES = ("rerun", "rerun+http", "rerun+https")
 #: Wall seconds between sends: a live viewer updates about this often.
 FLUSH_INTERVAL_S = 1.0
+#: Wall seconds between sends when only a file is written: fewer, larger sends cost less,
+#: and a run that is killed still leaves all but the last few seconds in the file.
+FILE_FLUSH_INTERVAL_S = 5.0
 #: Map and 3-D rows per second of sim time (time series keep every tick).
 MAP_RATE_HZ = 10.0
 #: The trail behind each vehicle: this many sim seconds, sampled at this many points.
@@ -202,19 +205,25 @@ class RerunLogger:
     ``mission`` gives the vehicles (in bridge order), the tree, offsets, envelopes and a
     virtual root. ``output`` says where the recording goes. The bridge calls
     :meth:`on_commands` before each :meth:`on_tick` with the commands guidance asked for.
+    flush_interval_s: wall seconds between sends (default :data:`FLUSH_INTERVAL_S` with a
+    live viewer, :data:`FILE_FLUSH_INTERVAL_S` for a file only). map_rate_hz: map and 3-D
+    rows per second of sim time.
     """
 
     def __init__(
         self,
         mission: Mission,
         output: RerunOutput,
-        flush_interval_s: float = FLUSH_INTERVAL_S,
+        flush_interval_s: float | None = None,
         map_rate_hz: float = MAP_RATE_HZ,
     ) -> None:
         if not output.enabled:
             raise ValueError("RerunLogger needs an output (an .rrd path, a viewer URL or spawn)")
         self.mission = mission
         self.output = output
+        live = output.connect_url is not None or output.spawn
+        if flush_interval_s is None:
+            flush_interval_s = FLUSH_INTERVAL_S if live else FILE_FLUSH_INTERVAL_S
         self.flush_interval_s = flush_interval_s
         self.vehicles = tuple(v.name for v in mission.vehicles)
         root = mission.tree.root.name
