@@ -231,7 +231,7 @@ class RerunLogger:
         # members: flown vehicles in bridge order, then a virtual root
         self.members = self.vehicles + ((root,) if self.virtual_root else ())
         self._column = {name: k for k, name in enumerate(self.members)}
-        self._followers = [m for m in mission.tree.followers]
+        self._followers = list(mission.tree.followers)
         self._leader = VirtualLeader(mission.formation.profile, mission.virtual_root) if mission.virtual_root else None
         self._root_altitude_m = mission.formation.altitudes_m.get(root, 0.0)
         self._map_stride = max(1, round(mission.rates.guidance_hz / map_rate_hz))
