@@ -152,7 +152,6 @@ class GuidanceClient:
         mutes: tuple[Mute, ...] = (),
     ) -> None:
         self.mission = mission
-        self.lockstep = mission.clock == "lockstep"
         self._bridge = (host, port)
         self._out_dir = out_dir
         self._idle_timeout_s = idle_timeout_s
@@ -261,11 +260,17 @@ class GuidanceClient:
         return tick
 
     def run(self) -> GuideResult:
-        """Fly until the mission's duration, the bridge's end, or silence."""
+        """Fly until the mission's duration, the bridge's end, or silence.
+
+        A lockstep bridge's TIMESYNC request is a tick, answered after the setpoints. An
+        endpoint that sends none (a real-time bridge at any speed-up, or another
+        autopilot) is ticked by its telemetry: whenever every vehicle's LOCAL_POSITION_NED
+        has moved on by a guidance period of simulation time.
+        """
         wall_start = time.perf_counter()
         last_heard = wall_start
+        last_lockstep_wall = -math.inf
         tick_s = 1.0 / self.mission.rates.guidance_hz
-        next_tick_wall = wall_start
         self._send(self._heartbeat())
         try:
             while True:
@@ -273,8 +278,7 @@ class GuidanceClient:
                 if now - self._last_heartbeat_wall >= 1.0:
                     self._send(self._heartbeat())
                     self._last_heartbeat_wall = now
-                wait = 0.1 if self.lockstep else min(0.1, next_tick_wall - now)
-                messages = self._receive(wait)
+                messages = self._receive(0.1)
                 now = time.perf_counter()
                 if messages:
                     last_heard = now
@@ -282,17 +286,15 @@ class GuidanceClient:
                     self.result.lost_contact = self._last_tick_s < self.mission.duration_s - tick_s
                     break
                 tick = self._handle(messages)
-                if self.lockstep and tick is not None:
+                if tick is not None:
+                    last_lockstep_wall = now
                     setpoints = self._tick(tick / 1e9)
                     answer = _TIMESYNC.frame(self._mav, tick, tick)
                     self._send(setpoints + answer)
-                elif not self.lockstep and now >= next_tick_wall:
-                    sim_now = self._sim_time_from_telemetry()
+                elif now - last_lockstep_wall > 1.0:
+                    sim_now = self._telemetry_tick_time(tick_s)
                     if sim_now is not None:
                         self._send(self._tick(sim_now))
-                    next_tick_wall += tick_s / self.mission.speedup
-                    if next_tick_wall < now:
-                        next_tick_wall = now + tick_s / self.mission.speedup
                 if self.result.ended_by_bridge or self._last_tick_s >= self.mission.duration_s - 0.5 * tick_s:
                     break
         finally:
@@ -304,6 +306,13 @@ class GuidanceClient:
                 (self._out_dir / "guidance.json").write_text(json.dumps(asdict(self.result), indent=2))
         return self.result
 
-    def _sim_time_from_telemetry(self) -> float | None:
-        times = [t.local.time_boot_ms for t in self._telemetry.values() if t.local is not None]
-        return max(times) / 1000.0 if times else None
+    def _telemetry_tick_time(self, tick_s: float) -> float | None:
+        """The simulation time to tick at from telemetry alone, or None if not yet due."""
+        times = [t.local.time_boot_ms / 1000.0 for t in self._telemetry.values() if t.local is not None]
+        if not times:
+            return None
+        due = self._last_tick_s + tick_s - 1e-6
+        # every vehicle has moved on, or one lags by more than a tick (then don't wait for it)
+        if (len(times) == len(self._telemetry) and min(times) >= due) or max(times) >= due + tick_s:
+            return max(times)
+        return None

@@ -213,3 +213,30 @@ def test_hostile_sender_changes_nothing_but_counters(tmp_path):
         assert rejected[reason] > 0, reason
     assert sum(clean_bridge["counters"]["rejected"].values()) == 0
     assert attacked_bridge["counters"]["setpoints_accepted"] == clean_bridge["counters"]["setpoints_accepted"]
+
+
+def test_guidance_flies_a_real_time_bridge_from_its_telemetry(tmp_path):
+    # no TIMESYNC ticks in real time: the guidance ticks on telemetry, at any speed-up
+    mission = load_mission(MISSIONS / "paper_example.toml")
+    mission = dataclasses.replace(mission, duration_s=40.0)
+    vehicles = build_vehicles(mission)
+    config = BridgeConfig(duration_s=40.0, guidance_hz=mission.rates.guidance_hz, clock="realtime",
+                          speedup=20.0, bind_port=0, out_dir=tmp_path)
+    bridge = Bridge(vehicles, config)
+    client = threading.Thread(target=GuidanceClient(mission, "127.0.0.1", bridge.port).run)
+    client.start()
+    result = bridge.run()
+    client.join()
+    truth = load_truth(tmp_path / "truth.npz")
+    # setpoints flowed for (nearly) every tick; a wall-clock hiccup may drop one or two
+    assert result.counters.setpoints_accepted >= 0.9 * 3 * config.n_ticks
+    assert sum(result.counters.rejected.values()) == 0
+    # and they were the formation law's: v1 closes on its adjoint orbit (0.14 m away at the start)
+    from sitl.summary import adjoint_targets, member_tracks
+
+    n = truth.vehicle("v1")
+    assert not truth.failsafe[int(2 * config.guidance_hz):, n].any()
+    tracks = member_tracks(mission, truth)
+    north, east, _ = adjoint_targets(tracks["v0"], -0.1, -0.1)
+    distance = np.hypot(tracks["v1"].north_m - north, tracks["v1"].east_m - east)
+    assert distance[-1] < 0.01 * distance[0]
