@@ -1,7 +1,6 @@
 """`formation plot RUN_DIR` writes the paper-style PNG figures of a run; a folder that
 is not a run gets a clear message and no traceback."""
 
-import re
 from pathlib import Path
 
 import numpy as np
@@ -11,19 +10,9 @@ from sitl.cli import main
 from sitl.mission import load_mission
 from sitl.plot import FIGURES
 from sitl.run import run_mission
+from helpers import short_mission
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 pytestmark = pytest.mark.sitl
-
-
-def short_mission(tmp_path: Path, name: str, duration_s: float) -> Path:
-    """A copy of a shipped mission that flies only ``duration_s``."""
-    text = (MISSIONS / f"{name}.toml").read_text()
-    text, count = re.subn(r"^duration_s = [0-9.]+", f"duration_s = {duration_s}", text, count=1, flags=re.M)
-    assert count == 1
-    path = tmp_path / f"{name}_short.toml"
-    path.write_text(text)
-    return path
 
 
 @pytest.fixture(scope="module")

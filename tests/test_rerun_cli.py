@@ -3,8 +3,6 @@ folder, --rrd, --no-rerun, --spawn without a display; one updating line on a ter
 and nothing otherwise; the logging-overhead measurement."""
 
 import io
-import re
-from pathlib import Path
 
 import pytest
 
@@ -13,18 +11,7 @@ from sitl.mission import load_mission
 from sitl.progress import ProgressBar, ProgressFile, format_progress, read_progress
 from sitl.rerun_read import read_recording
 from sitl.run import logging_overhead, run_mission
-
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
-
-
-def short_mission(tmp_path: Path, name: str, duration_s: float) -> Path:
-    """A copy of a shipped mission that flies only ``duration_s``."""
-    text = (MISSIONS / f"{name}.toml").read_text()
-    text, count = re.subn(r"^duration_s = [0-9.]+", f"duration_s = {duration_s}", text, count=1, flags=re.M)
-    assert count == 1
-    path = tmp_path / f"{name}_short.toml"
-    path.write_text(text)
-    return path
+from helpers import short_mission
 
 
 class Terminal(io.StringIO):

@@ -3,7 +3,6 @@
 port that saves what it receives; the saved file holds every vehicle."""
 
 import os
-import re
 import shutil
 import signal
 import socket
@@ -19,21 +18,11 @@ from sitl.mission import load_mission
 from sitl.rerun_log import RerunOutput, viewer_listening
 from sitl.rerun_read import read_recording
 from sitl.run import run_mission
+from helpers import short_mission
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 pytestmark = pytest.mark.sitl
 START_TIMEOUT_S = 30.0
 STOP_TIMEOUT_S = 30.0
-
-
-def short_mission(tmp_path: Path, name: str, duration_s: float) -> Path:
-    """A copy of a shipped mission that flies only ``duration_s``."""
-    text = (MISSIONS / f"{name}.toml").read_text()
-    text, count = re.subn(r"^duration_s = [0-9.]+", f"duration_s = {duration_s}", text, count=1, flags=re.M)
-    assert count == 1
-    path = tmp_path / f"{name}_short.toml"
-    path.write_text(text)
-    return path
 
 
 def rerun_program() -> Path:

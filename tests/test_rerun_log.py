@@ -4,8 +4,6 @@ record; the map follows the frame conventions; a virtual root and the events sho
 
 import json
 import math
-import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,19 +13,9 @@ from sitl.mission import load_mission
 from sitl.rerun_log import RerunLogger, RerunOutput
 from sitl.rerun_read import read_recording
 from sitl.run import run_mission
+from helpers import MISSIONS, short_mission
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 pytestmark = pytest.mark.sitl
-
-
-def short_mission(tmp_path: Path, name: str, duration_s: float) -> Path:
-    """A copy of a shipped mission that flies only ``duration_s``."""
-    text = (MISSIONS / f"{name}.toml").read_text()
-    text, count = re.subn(r"^duration_s = [0-9.]+", f"duration_s = {duration_s}", text, count=1, flags=re.M)
-    assert count == 1
-    path = tmp_path / f"{name}_short.toml"
-    path.write_text(text)
-    return path
 
 
 @pytest.fixture(scope="module")

@@ -173,7 +173,7 @@ def fly_in_threads(mission, out: Path, hostile=None):
 def test_hostile_sender_changes_nothing_but_counters(tmp_path):
     import socket
 
-    from sitl.mav import encoder, mavlink
+    from sitl.mav import encoder
 
     mission = load_mission(MISSIONS / "paper_example.toml")
     mission = dataclasses.replace(mission, duration_s=60.0)

@@ -1,0 +1,16 @@
+"""Small helpers shared by the test modules."""
+
+import re
+from pathlib import Path
+
+MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+
+
+def short_mission(tmp_path: Path, name: str, duration_s: float) -> Path:
+    """A copy of a shipped mission that flies only ``duration_s``."""
+    text = (MISSIONS / f"{name}.toml").read_text()
+    text, count = re.subn(r"^duration_s = [0-9.]+", f"duration_s = {duration_s}", text, count=1, flags=re.M)
+    assert count == 1
+    path = tmp_path / f"{name}_short.toml"
+    path.write_text(text)
+    return path
