@@ -257,6 +257,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # the reader went away (e.g. `| head`): stop quietly, as other command-line tools do
+        sys.stdout = None  # type: ignore[assignment]
+        return 141
 
 
 if __name__ == "__main__":
