@@ -14,13 +14,32 @@ from collections import deque
 
 
 class RateEstimator:
-    """Slope of a scalar signal over a sliding time window."""
+    """Slope of a scalar signal over a sliding time window.
+
+    Keeps running sums so an update costs the same however many samples the window
+    holds; times are taken from a reference inside the window, renewed as it slides, so
+    the sums never lose precision to large times.
+    """
 
     def __init__(self, window_s: float = 0.5) -> None:
         if not window_s > 0:
             raise ValueError(f"window_s must be positive, got {window_s!r}")
         self.window_s = window_s
         self._samples: deque[tuple[float, float]] = deque()
+        self._rebase(0.0)
+
+    def _rebase(self, reference_s: float) -> None:
+        self._reference_s = reference_s
+        self._st = self._sv = self._stt = self._stv = 0.0
+        for t, v in self._samples:
+            self._add(t, v, 1.0)
+
+    def _add(self, time_s: float, value: float, sign: float) -> None:
+        t = time_s - self._reference_s
+        self._st += sign * t
+        self._sv += sign * value
+        self._stt += sign * t * t
+        self._stv += sign * t * value
 
     def update(self, time_s: float, value: float) -> float:
         """Add a sample (a repeated time replaces the last one); returns the slope, units/s."""
@@ -28,16 +47,18 @@ class RateEstimator:
         if samples and time_s <= samples[-1][0]:
             if time_s < samples[-1][0]:
                 samples.clear()  # time went back: a new run
+                self._rebase(time_s)
             else:
-                samples.pop()
+                self._add(*samples.pop(), -1.0)
         samples.append((time_s, value))
+        self._add(time_s, value, 1.0)
         while time_s - samples[0][0] > self.window_s:
-            samples.popleft()
+            self._add(*samples.popleft(), -1.0)
+        if time_s - self._reference_s > 10.0 * self.window_s:
+            self._rebase(samples[0][0])  # also clears the rounding the subtractions left
         n = len(samples)
         if n < 2:
             return 0.0
-        mean_t = sum(t for t, _ in samples) / n
-        mean_v = sum(v for _, v in samples) / n
-        sxx = sum((t - mean_t) ** 2 for t, _ in samples)
-        sxy = sum((t - mean_t) * (v - mean_v) for t, v in samples)
-        return sxy / sxx if sxx > 0 else 0.0
+        sxx = self._stt - self._st * self._st / n
+        sxy = self._stv - self._st * self._sv / n
+        return sxy / sxx if sxx > 1e-12 * self.window_s**2 else 0.0
