@@ -48,6 +48,11 @@ CLOCKS = ("lockstep", "realtime")
 REPORT_INTERVAL_S = 5.0
 #: Longest single wait on the socket, wall seconds, so stop() is noticed promptly.
 _POLL_S = 0.1
+#: Lockstep waits poll this long before sleeping: a guidance answer takes well under it.
+LOCKSTEP_SPIN_S = 0.002
+#: After this many ticks in a row without an answer the client counts as gone: the
+#: bridge stops waiting for it (its vehicles fly the failsafe) until it answers again.
+FREE_RUN_AFTER_TIMEOUTS = 3
 #: Datagrams handled at most per tick when real time is running late.
 _LATE_DRAIN_LIMIT = 1000
 _PARSER_SYSTEM_ID = 255
@@ -169,6 +174,7 @@ class BridgeCounters:
     send_errors: int = 0
     lockstep_answers: int = 0
     lockstep_timeouts: int = 0
+    lockstep_unwaited: int = 0  # ticks not waited for, the client having gone silent
 
 
 @dataclass
@@ -271,6 +277,7 @@ class Bridge:
         self._tick_ns = 0
         self._stamp_us = 0
         self._waited_for_start = False
+        self._silent_ticks = 0  # consecutive ticks without a lockstep answer
         # The peer whose setpoints are flown; others are counted and dropped (docs/mavlink.md).
         self._controller: Address | None = None
         self._last_burst: list[bytes] = []
@@ -415,16 +422,25 @@ class Bridge:
         waited_for_start = self._waited_for_start
         self._waited_for_start = True
         timeout_s = self.config.lockstep_timeout_s if waited_for_start else self.config.startup_timeout_s
+        if self._silent_ticks >= FREE_RUN_AFTER_TIMEOUTS:
+            timeout_s = 0.0  # the client is gone: fly on (failsafe) without waiting, until it answers
+            self.counters.lockstep_unwaited += 1
         deadline_s = time.monotonic() + timeout_s
         while not self._stop.is_set():
             remaining_s = deadline_s - time.monotonic()
             if remaining_s <= 0:
                 break
-            received = self._link.receive(min(remaining_s, _POLL_S))
+            received = self._link.receive(min(remaining_s, _POLL_S), spin_s=LOCKSTEP_SPIN_S)
             if received is not None and self._handle_datagram(*received):
+                self._silent_ticks = 0
+                return
+        while (received := self._link.receive(0.0)) is not None:  # what came in meanwhile
+            if self._handle_datagram(*received):
+                self._silent_ticks = 0
                 return
         if self._stop.is_set():
             return
+        self._silent_ticks += 1
         self.counters.lockstep_timeouts += 1
         kind = "lockstep_timeout" if waited_for_start else "startup_timeout"
         self._report(None, kind, f"no lockstep answer within {timeout_s:g} s wall", rate_limited=True)
@@ -512,6 +528,10 @@ class Bridge:
         if message.tc1 == self._tick_ns and message.ts1 == self._tick_ns and self._may_control(address):
             self.counters.lockstep_answers += 1
             return True
+        if message.tc1 != 0 and message.tc1 == message.ts1 and address == self._controller:
+            # a late answer: the client is alive, so wait for it again from the next tick
+            self._silent_ticks = 0
+            return False
         if message.tc1 == 0:  # a ground station's time-sync request: answer with our clock
             reply = mavlink.MAVLink_timesync_message(max(1, self._tick_ns), message.ts1)
             self._link.send([self._packed(self._systems[0], reply)], to=[address])

@@ -29,6 +29,8 @@ from sitl.mission import Mission
 
 GUIDANCE_SYSTEM_ID = 250
 GUIDANCE_COMPONENT_ID = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
+#: How long to poll for the next lockstep tick before sleeping, wall s.
+LOCKSTEP_SPIN_S = 0.002
 _SETPOINT = framer("SET_POSITION_TARGET_LOCAL_NED")
 _TIMESYNC = framer("TIMESYNC")
 _HEARTBEAT = framer("HEARTBEAT")
@@ -187,8 +189,17 @@ class GuidanceClient:
             self._mav, 0, mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, mavlink.MAV_STATE_ACTIVE, 3
         )
 
-    def _receive(self, timeout_s: float) -> list:
-        readable, _, _ = select.select([self._socket], [], [], max(timeout_s, 0.0))
+    def _receive(self, timeout_s: float, spin_s: float = 0.0) -> list:
+        # In lockstep the next tick comes within a millisecond or so of the answer: poll
+        # for it briefly rather than pay a scheduler wake-up per tick.
+        readable = False
+        spin_until = time.perf_counter() + spin_s
+        while not readable:
+            readable = bool(select.select([self._socket], [], [], 0.0)[0])
+            if time.perf_counter() >= spin_until:
+                break
+        if not readable:
+            readable = bool(select.select([self._socket], [], [], max(timeout_s, 0.0))[0])
         messages = []
         while readable:
             try:
@@ -278,7 +289,7 @@ class GuidanceClient:
                 if now - self._last_heartbeat_wall >= 1.0:
                     self._send(self._heartbeat())
                     self._last_heartbeat_wall = now
-                messages = self._receive(0.1)
+                messages = self._receive(0.1, spin_s=LOCKSTEP_SPIN_S if now - last_lockstep_wall < 1.0 else 0.0)
                 now = time.perf_counter()
                 if messages:
                     last_heard = now

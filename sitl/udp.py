@@ -86,14 +86,24 @@ class UdpLink:
     def peers(self) -> list[Peer]:
         return list(self._peers.values())
 
-    def receive(self, timeout_s: float) -> tuple[bytes, Peer] | None:
-        """One datagram and its peer, waiting up to ``timeout_s`` wall seconds; None if none came."""
-        deadline_s = time.monotonic() + timeout_s
+    def receive(self, timeout_s: float, spin_s: float = 0.0) -> tuple[bytes, Peer] | None:
+        """One datagram and its peer, waiting up to ``timeout_s`` wall seconds; None if none came.
+
+        spin_s: poll without sleeping for this long first. An answer expected within a
+        millisecond then costs no scheduler wake-up (tens to hundreds of microseconds on
+        these machines), at the price of that much CPU.
+        """
+        start_s = time.monotonic()
+        deadline_s = start_s + timeout_s
+        spin_until_s = start_s + min(spin_s, timeout_s)
         while True:
             try:
                 data, address = self._socket.recvfrom(_RECV_BYTES)
             except BlockingIOError:
-                remaining_s = deadline_s - time.monotonic()
+                now_s = time.monotonic()
+                if now_s < spin_until_s:
+                    continue
+                remaining_s = deadline_s - now_s
                 if remaining_s <= 0:
                     return None
                 readable, _, _ = select.select([self._socket], [], [], remaining_s)

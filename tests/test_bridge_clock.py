@@ -133,3 +133,30 @@ def test_an_output_nobody_listens_to_does_not_disturb_the_run():
     assert result.counters.lockstep_timeouts == 0
     assert client.ticks_answered == 40
     assert result.counters.setpoints_accepted == 3 * 40
+
+
+@pytest.mark.sitl
+def test_a_dead_client_costs_three_timeouts_then_the_bridge_flies_on(tmp_path):
+    # docs/mavlink.md: after 3 unanswered ticks in a row the bridge stops waiting, so a
+    # 1 s lockstep timeout does not turn a dead client into an hour-long run
+    config = BridgeConfig(duration_s=5.0, bind_port=0, out_dir=tmp_path, lockstep_timeout_s=1.0,
+                          startup_timeout_s=10.0, failsafe_timeout_s=0.5)
+    result, client = fly_scripted(fleet(), config, chase, answer=lambda tick: tick < 5)
+    assert result.ticks == 100 and client.ticks_answered == 5
+    assert result.counters.lockstep_timeouts == 95
+    assert result.counters.lockstep_unwaited == 92  # every unanswered tick after the third
+
+
+@pytest.mark.sitl
+def test_an_answer_after_silence_brings_the_wait_back(tmp_path):
+    # long enough that the bridge, running on without waiting, cannot finish before the
+    # client's first late answer reaches it
+    config = BridgeConfig(duration_s=30.0, bind_port=0, out_dir=tmp_path, lockstep_timeout_s=0.05,
+                          startup_timeout_s=10.0)
+    result, client = fly_scripted(fleet(), config, chase, answer=lambda tick: not 5 <= tick < 15)
+    # the client skips its ticks 5-14: three waits, then the bridge flies on; the client's
+    # next answer comes late, for a tick the bridge has left, but makes it wait again, so
+    # answers are counted again (how many depends on how far the bridge ran ahead)
+    assert result.counters.lockstep_unwaited >= 1
+    assert result.counters.lockstep_answers > 5
+    assert result.counters.lockstep_answers + result.counters.lockstep_timeouts == result.ticks == 600

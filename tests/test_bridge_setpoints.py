@@ -300,6 +300,10 @@ def test_only_the_peer_in_control_is_flown_until_every_vehicle_is_in_failsafe():
             for sid in (1, 2):
                 intruder.sendto(pack(intruder_mav, setpoint(sid, vx=55.0)), ("127.0.0.1", bridge.port))
                 sent.append(time_s)
+            # it answers the lockstep tick too; that counts only once it is in control
+            tick_ns = round(time_s * 1e9)
+            answer = mavlink.MAVLink_timesync_message(tick_ns, tick_ns)
+            intruder.sendto(pack(intruder_mav, answer), ("127.0.0.1", bridge.port))
         return [setpoint(sid, vx=40.0) for sid in (1, 2)] if time_s < 1.0 else []
 
     client = ScriptedClient(bridge.port, script).start()
@@ -307,8 +311,8 @@ def test_only_the_peer_in_control_is_flown_until_every_vehicle_is_in_failsafe():
         result = bridge.run()
     finally:
         bridge.close()
-        intruder.close()
-    client.join()
+    client.join()  # before the intruder's socket goes: the client's script still uses it
+    intruder.close()
     assert result.counters.rejected["not_in_control"] > 0
     # the controller went quiet at 1 s: failsafe at 2 s for both, then the intruder took over
     flown = [m.vx for m in client.of("POSITION_TARGET_LOCAL_NED", 1)]
