@@ -151,7 +151,7 @@ def test_a_dead_client_costs_three_timeouts_then_the_bridge_flies_on(tmp_path):
 def test_an_answer_after_silence_brings_the_wait_back(tmp_path):
     # long enough that the bridge, running on without waiting, cannot finish before the
     # client's first late answer reaches it
-    config = BridgeConfig(duration_s=30.0, bind_port=0, out_dir=tmp_path, lockstep_timeout_s=0.05,
+    config = BridgeConfig(duration_s=120.0, bind_port=0, out_dir=tmp_path, lockstep_timeout_s=0.05,
                           startup_timeout_s=10.0)
     result, client = fly_scripted(fleet(), config, chase, answer=lambda tick: not 5 <= tick < 15)
     # the client skips its ticks 5-14: three waits, then the bridge flies on; the client's
@@ -159,4 +159,4 @@ def test_an_answer_after_silence_brings_the_wait_back(tmp_path):
     # answers are counted again (how many depends on how far the bridge ran ahead)
     assert result.counters.lockstep_unwaited >= 1
     assert result.counters.lockstep_answers > 5
-    assert result.counters.lockstep_answers + result.counters.lockstep_timeouts == result.ticks == 600
+    assert result.counters.lockstep_answers + result.counters.lockstep_timeouts == result.ticks == 2400
