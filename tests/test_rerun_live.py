@@ -52,6 +52,9 @@ def collector(tmp_path):
         [str(rerun_program()), "--bind", "127.0.0.1", "--port", str(port), "--save", str(saved)],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=open(tmp_path / "collector.log", "w"),
         env={**os.environ, "RERUN_APP_ONLY": "true"},
+        # a shell that started this suite in the background ignores SIGINT, and children
+        # inherit that: give the collector back its default Ctrl-C
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     url = f"rerun+http://127.0.0.1:{port}/proxy"
     try:
