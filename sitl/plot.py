@@ -139,6 +139,15 @@ def _snapshot_rows(time_s: np.ndarray) -> list[int]:
     return sorted(set(np.linspace(0, len(time_s) - 1, SNAPSHOTS).round().astype(int).tolist()))
 
 
+def _finish_axes(ax: Any, xlabel: str, ylabel: str, title: str) -> None:
+    """Axis labels, title, a light grid and the legend, alike on every figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
 def _trajectories(ax: Any, mission: Mission, tracks: dict[str, Track], time_s: np.ndarray, colors: dict) -> None:
     """Paths in the plane (east right, north up) with the formation drawn at a few instants."""
     for name in mission.tree.names:
@@ -157,11 +166,7 @@ def _trajectories(ax: Any, mission: Mission, tracks: dict[str, Track], time_s: n
         ax.annotate(f"t = {time_s[row]:.0f} s", (tracks[root].east_m[row], tracks[root].north_m[row]),
                     textcoords="offset points", xytext=(8, 8), fontsize=8)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("east (m)")
-    ax.set_ylabel("north (m)")
-    ax.set_title("trajectories, with the formation at a few instants (tree edges in black)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    _finish_axes(ax, "east (m)", "north (m)", "trajectories, with the formation at a few instants (tree edges in black)")
 
 
 def _relative_positions(plt: Any, mission: Mission, tracks: dict[str, Track], time_s: np.ndarray, colors: dict) -> Any:
@@ -189,11 +194,7 @@ def _relative_positions(plt: Any, mission: Mission, tracks: dict[str, Track], ti
 def _headings(ax: Any, mission: Mission, tracks: dict[str, Track], time_s: np.ndarray, colors: dict) -> None:
     for name in mission.tree.names:
         ax.plot(time_s, np.unwrap(tracks[name].heading_rad), color=colors[name], lw=1.2, label=_label(mission, name))
-    ax.set_xlabel("sim time (s)")
-    ax.set_ylabel("heading, unwrapped (rad)")
-    ax.set_title("headings (from north toward east)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    _finish_axes(ax, "sim time (s)", "heading, unwrapped (rad)", "headings (from north toward east)")
 
 
 def _commanded(guidance: dict | None, key: str, name: str) -> tuple[np.ndarray, np.ndarray] | None:
@@ -217,11 +218,7 @@ def _airspeeds(ax: Any, mission: Mission, truth: Truth, guidance: dict | None, c
             stalls.setdefault(spec.envelope.stall_airspeed_mps, []).append(spec.name)
     for stall_mps, names in stalls.items():
         ax.axhline(stall_mps, color="tab:red", lw=1.0, ls="--", label=f"stall ({', '.join(names)})")
-    ax.set_xlabel("sim time (s)")
-    ax.set_ylabel("true airspeed (m/s)")
-    ax.set_title("airspeeds (truth; thin: commanded) and stall speeds")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    _finish_axes(ax, "sim time (s)", "true airspeed (m/s)", "airspeeds (truth; thin: commanded) and stall speeds")
 
 
 def _turn_rates(ax: Any, mission: Mission, truth: Truth, guidance: dict | None, colors: dict) -> None:
@@ -231,11 +228,7 @@ def _turn_rates(ax: Any, mission: Mission, truth: Truth, guidance: dict | None, 
         asked = _commanded(guidance, "commanded_turn_rate_rps", spec.name)
         if asked is not None:
             ax.plot(*asked, color=color, lw=0.7, alpha=0.6, label=f"{spec.name} command")
-    ax.set_xlabel("sim time (s)")
-    ax.set_ylabel("turn rate (rad/s, right positive)")
-    ax.set_title("turn rates (truth; thin: commanded)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    _finish_axes(ax, "sim time (s)", "turn rate (rad/s, right positive)", "turn rates (truth; thin: commanded)")
 
 
 def _target_distances(ax: Any, mission: Mission, tracks: dict[str, Track], time_s: np.ndarray, colors: dict) -> None:
