@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 
 from guidance.formation import Motion, follower_target, track_target
 from guidance.profile import LeaderProfile
@@ -47,17 +48,29 @@ class GuidanceCommand:
     target: Target | None = None
 
 
+class LeaderFrame(StrEnum):
+    """Where a virtual root's unicycle moves: over the ground, or in the air mass (drifting
+    with the wind, as an aircraft flying the same profile would)."""
+
+    GROUND = "ground"
+    AIR = "air"
+
+
 class VirtualLeader:
     """A root flown by no aircraft: the unicycle (1) driven by the profile, integrated exactly
-    over each step with the profile's values at the step's start."""
+    over each step with the profile's values (and, in the air frame, the wind) at the
+    step's start."""
 
-    def __init__(self, profile: LeaderProfile, start: Pose) -> None:
+    def __init__(self, profile: LeaderProfile, start: Pose, frame: LeaderFrame = LeaderFrame.GROUND) -> None:
         self.profile = profile
+        self.frame = frame
         self.time_s = 0.0
         self.pose = start
+        self.wind_ne_mps = (0.0, 0.0)
 
     def motion(self) -> Motion:
-        """The leader's current motion, with its exact accelerations from the profile."""
+        """The leader's current motion, with its exact accelerations from the profile; its
+        drift is the wind in the air frame, none over the ground."""
         s = self.profile.sample(self.time_s)
         return Motion(
             self.pose.theta_rad,
@@ -67,17 +80,25 @@ class VirtualLeader:
             s.turn_rate_rps,
             s.acceleration_mps2,
             s.turn_acceleration_rps2,
+            wind_ne_mps=self.wind_ne_mps,
         )
 
-    def advance_to(self, time_s: float) -> None:
-        """Move the leader to ``time_s`` (one zero-order-hold step)."""
+    def advance_to(self, time_s: float, wind_ne_mps: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Move the leader to ``time_s`` (one zero-order-hold step); ``wind_ne_mps`` is the
+        wind from now on, m/s, which an air-frame leader drifts with (a ground one ignores it)."""
         dt = time_s - self.time_s
         if dt < 0:
             raise ValueError(f"a virtual leader cannot go back in time ({self.time_s} -> {time_s})")
         s = self.profile.sample(self.time_s)
         dn, de = unicycle_displacement(self.pose.theta_rad, s.speed_mps, s.turn_rate_rps, dt)
-        self.pose = Pose(wrap_angle(self.pose.theta_rad + s.turn_rate_rps * dt), self.pose.x_m + dn, self.pose.y_m + de)
+        wn, we = self.wind_ne_mps
+        self.pose = Pose(
+            wrap_angle(self.pose.theta_rad + s.turn_rate_rps * dt), self.pose.x_m + dn + wn * dt,
+            self.pose.y_m + de + we * dt,
+        )
         self.time_s = time_s
+        if self.frame is LeaderFrame.AIR:
+            self.wind_ne_mps = (float(wind_ne_mps[0]), float(wind_ne_mps[1]))
 
 
 class FormationController:

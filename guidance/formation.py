@@ -27,12 +27,16 @@ from guidance.tree import FormationTree
 class Motion:
     """A vehicle's pose and velocities as seen by guidance (NED, SI).
 
-    heading_rad, north_m, east_m: pose. speed_mps, turn_rate_rps: (v, omega).
+    heading_rad, north_m, east_m: pose; for an aircraft the heading is its air-relative
+    track angle, the direction it moves in the air mass (not its yaw). speed_mps,
+    turn_rate_rps: (v, omega), air-relative.
     acceleration_mps2, turn_acceleration_rps2: their rates; None when unknown (treated
     as 0 by the laws, estimated by the controller from successive motions).
     velocity_ne_mps: measured ground velocity, used for u' when given. sample_time_s: when
     the measurement was taken, s; rates are estimated against it (None: the time guidance
-    computes at).
+    computes at). wind_ne_mps: the velocity of the air mass the vehicle moves in, m/s
+    (north, east): the wind at an aircraft as it knows it, (0, 0) for a vehicle moving
+    over the ground (a ground-referenced virtual leader) or when the wind is unknown.
     """
 
     heading_rad: float
@@ -44,6 +48,7 @@ class Motion:
     turn_acceleration_rps2: float | None = None
     velocity_ne_mps: tuple[float, float] | None = None
     sample_time_s: float | None = None
+    wind_ne_mps: tuple[float, float] = (0.0, 0.0)
 
     @property
     def pose(self) -> Pose:
@@ -59,20 +64,25 @@ def measured_motion(
     turn_rate_rps: float,
     sample_time_s: float | None = None,
     velocity_ne_mps: tuple[float, float] | None = None,
+    wind_ne_mps: tuple[float, float] = (0.0, 0.0),
 ) -> Motion:
-    """What guidance sees of a vehicle from its measurements: the unicycle of eq. (1) with
-    the aircraft's heading and position, its airspeed as v and its turn rate as omega.
+    """What guidance sees of a vehicle from its measurements: the unicycle of eq. (1) in
+    the air mass, with the aircraft's air-relative track angle as heading, its position,
+    its airspeed as v, its track rate as omega, and the wind it flies in.
 
     The one place measurements become a :class:`Motion`, whether they come from MAVLink
     telemetry or straight from a simulated vehicle."""
     return Motion(
         heading_rad, north_m, east_m, airspeed_mps, turn_rate_rps,
-        velocity_ne_mps=velocity_ne_mps, sample_time_s=sample_time_s,
+        velocity_ne_mps=velocity_ne_mps, sample_time_s=sample_time_s, wind_ne_mps=wind_ne_mps,
     )
 
 
 def follower_target(parent: Motion, offset: Offset) -> tuple[Target, AdjointVelocity]:
-    """The adjoint orbit of eq. (19) and its velocity (20) for a follower of ``parent``."""
+    """The adjoint orbit of eq. (19) and its velocity (20) for a follower of ``parent``.
+
+    The orbit is fixed to the parent's frame, so it moves with the air mass the parent
+    flies in: its drift is the parent's wind."""
     velocity = adjoint_velocity(
         parent.speed_mps,
         parent.turn_rate_rps,
@@ -90,6 +100,7 @@ def follower_target(parent: Motion, offset: Offset) -> tuple[Target, AdjointVelo
         speed_mps=velocity.speed_mps,
         turn_rate_rps=velocity.turn_rate_rps,
         acceleration_mps2=velocity.acceleration_mps2,
+        drift_ne_mps=parent.wind_ne_mps,
     )
     return target, velocity
 
@@ -118,6 +129,7 @@ def track_target(
         gains,
         velocity_ne_mps=own.velocity_ne_mps,
         held_heading_rad=held_heading_rad,
+        wind_ne_mps=own.wind_ne_mps,
     )
 
 
@@ -205,15 +217,33 @@ class AirspeedBounds:
     turn_rate_max_rps: float
 
 
-def airspeed_bounds(tree: FormationTree, profile: LeaderProfile, gains: TrackerGains) -> dict[str, AirspeedBounds]:
-    """Commanded-airspeed range of every vehicle (docs/paper.md §4).
+def airspeed_bounds(
+    tree: FormationTree,
+    profile: LeaderProfile,
+    gains: TrackerGains,
+    wind_mps: float = 0.0,
+    ground_root: bool = False,
+) -> dict[str, AirspeedBounds]:
+    """Commanded-airspeed range of every vehicle (docs/paper.md §4, §7).
 
     The root flies the profile itself. For a child of the root the range is guaranteed at
     all times: ||u_i - v_tilde_i R_tilde_i e1|| = k1 ||sigma|| < k1 sup||sigma||. Deeper
     followers' v_tilde depends on their parent's actual motion; their range is computed
     with each parent on its adjoint orbit, which the formation converges to (Theorem 2).
+
+    wind_mps: the steady wind's speed, m/s. In a uniform wind a flown root and an
+    air-referenced virtual one carry the whole formation with the air mass, and the
+    air-relative speeds are those of calm air. A ground-referenced virtual root
+    (``ground_root``) moves over the ground, so its followers' air velocity is their
+    ground one less the wind: ||v_tilde R_tilde e1 - w|| lies within v_tilde +- ||w||,
+    and the band widens by ||w|| for every follower (exact for the root's children,
+    whose headings take every direction on a turn; for deeper followers the same
+    widening, their parents' speeds varying alike).
     """
+    if not (math.isfinite(wind_mps) and wind_mps >= 0):
+        raise ValueError(f"wind_mps must be a finite speed >= 0, got {wind_mps!r}")
     margin = gains.k1_mps * gains.position_saturation.norm_bound
+    drift = wind_mps if ground_root else 0.0
     lo: dict[str, float] = {}
     hi: dict[str, float] = {}
     w_max: dict[str, float] = {}
@@ -224,6 +254,9 @@ def airspeed_bounds(tree: FormationTree, profile: LeaderProfile, gains: TrackerG
             w_max[name] = max(w_max.get(name, 0.0), abs(w))
     bounds = {}
     for name in tree.names:
-        m = 0.0 if name == tree.root.name else margin
-        bounds[name] = AirspeedBounds(lo[name], hi[name], max(lo[name] - m, 0.0), hi[name] + m, w_max[name])
+        if name == tree.root.name:
+            bounds[name] = AirspeedBounds(lo[name], hi[name], lo[name], hi[name], w_max[name])
+            continue
+        v_lo, v_hi = max(lo[name] - drift, 0.0), hi[name] + drift
+        bounds[name] = AirspeedBounds(v_lo, v_hi, max(v_lo - margin, 0.0), v_hi + margin, w_max[name])
     return bounds

@@ -9,6 +9,13 @@
 In angles: calR0 = R(phi) with phi = atan2(u_y, u_x), (R01 - R01^T)^vee = 2 sin(theta1 - phi)
 and varpi0 = phi' = (u_x u_y' - u_y u_x') / ||u||^2, with u' computed from the kinematics
 (docs/paper.md §2), not by differencing phi.
+
+In wind (docs/paper.md §7) the vehicle moves as p1' = v1 R1 e1 + w: it is a unicycle in an
+air mass moving at w, its heading theta1 the air-relative track angle. The law then runs
+over the ground: (2) gives the desired ground velocity, the target's own ground velocity
+being v0 R0 e1 + d (d the velocity of the frame the target's unicycle moves in: w for an
+aircraft, 0 for a ground-referenced virtual leader), and the command is the air velocity
+u1 - w: v1 = ||u1 - w|| and calR0 along u1 - w. With w = d = 0 this is (2)-(7) exactly.
 """
 
 from __future__ import annotations
@@ -50,6 +57,9 @@ class Target:
 
     heading_rad, north_m, east_m: the target pose g0. speed_mps: v0 (> 0 by Assumption 1).
     turn_rate_rps: omega0. acceleration_mps2: v0', used in u1' (0 for constant speed).
+    drift_ne_mps: d, the velocity of the frame the unicycle moves in, m/s (north, east):
+    the wind for a target attached to an aircraft, 0 for one moving over the ground. The
+    target's ground velocity is v0 R0 e1 + d.
     """
 
     heading_rad: float
@@ -58,6 +68,7 @@ class Target:
     speed_mps: float
     turn_rate_rps: float
     acceleration_mps2: float = 0.0
+    drift_ne_mps: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -87,11 +98,14 @@ def track(
     gains: TrackerGains,
     velocity_ne_mps: tuple[float, float] | None = None,
     held_heading_rad: float | None = None,
+    wind_ne_mps: tuple[float, float] = (0.0, 0.0),
 ) -> TrackerOutput:
     """Theorem 1: (v1, omega1) for a vehicle at pose (heading, north, east) tracking ``target``.
 
-    velocity_ne_mps: the vehicle's own velocity p1' for u1'. None uses the kinematics (1)
-    with the speed being commanded, p1' = v1 R1 e1. held_heading_rad: the intermediate
+    heading_rad is the vehicle's air-relative track angle; wind_ne_mps the wind w it flies
+    in, m/s (north, east); the output's airspeed and turn rate are air-relative.
+    velocity_ne_mps: the vehicle's own ground velocity p1' for u1'. None uses the
+    kinematics, p1' = v1 R1 e1 + w with the speed being commanded. held_heading_rad: the intermediate
     heading to hold if ||u1|| falls below gains.hold_speed_mps (the previous output's
     intermediate_heading_rad; None holds the vehicle's own heading).
 
@@ -105,8 +119,11 @@ def track(
     sx, sy = sat.vector(ex, ey)
     c0, s0 = math.cos(target.heading_rad), math.sin(target.heading_rad)
     v0 = target.speed_mps
-    ux = -k1 * sx + v0 * c0
-    uy = -k1 * sy + v0 * s0
+    wn, we = wind_ne_mps
+    gx = v0 * c0 + target.drift_ne_mps[0]  # p0', the target's ground velocity
+    gy = v0 * s0 + target.drift_ne_mps[1]
+    ux = -k1 * sx + gx - wn  # the air velocity to fly: u1 - w
+    uy = -k1 * sy + gy - we
     u_sq = ux * ux + uy * uy
     speed = math.sqrt(u_sq)
 
@@ -118,11 +135,11 @@ def track(
 
     phi = math.atan2(uy, ux)
     if velocity_ne_mps is None:
-        p1_dot = (speed * math.cos(heading_rad), speed * math.sin(heading_rad))
+        p1_dot = (speed * math.cos(heading_rad) + wn, speed * math.sin(heading_rad) + we)
     else:
         p1_dot = velocity_ne_mps
-    # u1' = -k1 Dsigma(p01) (p1' - p0') + v0' R0 e1 + v0 omega0 R0 e2
-    dsx, dsy = sat.vector_jvp(ex, ey, p1_dot[0] - v0 * c0, p1_dot[1] - v0 * s0)
+    # u1' = -k1 Dsigma(p01) (p1' - p0') + v0' R0 e1 + v0 omega0 R0 e2 (w and d constant)
+    dsx, dsy = sat.vector_jvp(ex, ey, p1_dot[0] - gx, p1_dot[1] - gy)
     w0 = target.turn_rate_rps
     a0 = target.acceleration_mps2
     ux_dot = -k1 * dsx + a0 * c0 - v0 * w0 * s0

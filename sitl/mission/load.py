@@ -64,7 +64,7 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     header = read_mission_table(r, data, default_name=Path(path).stem)
     rates = read_rates(r, data)
     gains = read_gains(r, data)
-    wind_ne_mps = read_wind(r, data)
+    wind = read_wind(r, data)
     home = read_home(r, data)
     sitl = read_sitl(r, data)
     leader = read_leader(r, data)
@@ -89,7 +89,7 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         formation=formation,
         vehicles=tuple(sorted(fleet.specs, key=lambda v: v.name != leader.name)),  # a flown root is system 1
         virtual_root=leader.start,
-        wind_ne_mps=wind_ne_mps,
+        wind=wind,
         sitl=sitl,
         classification=classification,
         home_point=home,

@@ -4,10 +4,13 @@ the keys each TOML table accepts.
     [mission]   name, description, duration_s, tolerance_m, clock ("lockstep" | "realtime"), speedup
     [rates]     physics_hz, guidance_hz, telemetry_hz (default: guidance_hz)
     [gains]     k1_mps, k2_rps, saturation ("radial" | "tanh" | "algebraic"), length_scale_m, hold_speed_mps
-    [wind]      north_mps, east_mps
+    [wind]      north_mps, east_mps, turbulence ("none" | "light" | "moderate" | "severe"), seed;
+                [[wind.gusts]] start_s, duration_s, north_mps, east_mps, down_mps, ramp_s,
+                vehicles (names; default every flown vehicle)
     [home]      lat_deg, lon_deg, alt_m
     [sitl]      bind ("127.0.0.1:14560"), outputs (["127.0.0.1:14550"]), failsafe_timeout_s
-    [leader]    name, virtual (bool); a virtual root's north_m, east_m, heading_deg, altitude_m;
+    [leader]    name, virtual (bool); a virtual root's north_m, east_m, heading_deg, altitude_m and
+                frame ("ground" | "air": its segments flown over the ground or in the air mass);
                 [[leader.segments]] duration_s, airspeed_mps, turn_rate_rps | turn_rate_dps, ramp_s
     [[vehicles]] name, aircraft ("c172p" | "J3Cub" | "unicycle"), parent, offset_m = [forward, right],
                 north_m, east_m, heading_deg | heading_rad, altitude_m, airspeed_mps,
@@ -22,12 +25,14 @@ the clock in :class:`sitl.bridge.clock.Clock`, the hold speed in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from aircraft.atmosphere import Gust, Turbulence
 from aircraft.envelope import Envelope
 from aircraft.local_frame import DEFAULT_HOME, Home
-from guidance.controller import FormationSpec
+from guidance.controller import FormationSpec, LeaderFrame
 from guidance.formation import Classification
 from guidance.se2 import Pose
 from guidance.tree import FormationTree
@@ -42,10 +47,13 @@ TOP_KEYS = {"mission", "rates", "gains", "wind", "home", "sitl", "leader", "vehi
 MISSION_KEYS = {"name", "description", "duration_s", "tolerance_m", "clock", "speedup"}
 RATE_KEYS = {"physics_hz", "guidance_hz", "telemetry_hz"}
 GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps"}
-WIND_KEYS = {"north_mps", "east_mps"}
+WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "gusts"}
+GUST_KEYS = {"start_s", "duration_s", "north_mps", "east_mps", "down_mps", "ramp_s", "vehicles"}
 HOME_KEYS = {"lat_deg", "lon_deg", "alt_m"}
 SITL_KEYS = {"bind", "outputs", "failsafe_timeout_s"}
-LEADER_KEYS = {"name", "virtual", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m"}
+LEADER_KEYS = {
+    "name", "virtual", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m", "frame",
+}
 SEGMENT_KEYS = {"duration_s", "airspeed_mps", "turn_rate_rps", "turn_rate_dps", "ramp_s"}
 VEHICLE_KEYS = {
     "name", "aircraft", "parent", "offset_m", "north_m", "east_m", "heading_deg", "heading_rad",
@@ -103,6 +111,41 @@ class SitlSettings:
 
 
 @dataclass(frozen=True)
+class MissionGust:
+    """A [[wind.gusts]] entry: the gust and the flown vehicles it hits (all when empty)."""
+
+    gust: Gust
+    vehicles: tuple[str, ...] = ()
+
+    def hits(self, name: str) -> bool:
+        """Whether the gust hits vehicle ``name``."""
+        return not self.vehicles or name in self.vehicles
+
+
+@dataclass(frozen=True)
+class WindSpec:
+    """The [wind] table: the steady wind (north_mps, east_mps, the velocity of the air
+    mass, m/s), the turbulence level, the seed every vehicle's turbulence is drawn from,
+    and the discrete gusts."""
+
+    north_mps: float = 0.0
+    east_mps: float = 0.0
+    turbulence: Turbulence = Turbulence.NONE
+    seed: int = 1
+    gusts: tuple[MissionGust, ...] = ()
+
+    @property
+    def ne_mps(self) -> tuple[float, float]:
+        """The steady wind as (north, east), m/s."""
+        return self.north_mps, self.east_mps
+
+    @property
+    def speed_mps(self) -> float:
+        """The steady wind's speed, m/s."""
+        return math.hypot(self.north_mps, self.east_mps)
+
+
+@dataclass(frozen=True)
 class MissionTable:
     """The [mission] table: name, description, run length duration_s, s, the tracking
     tolerance_m, m, the bridge's clock and its real-time speedup (dimensionless)."""
@@ -132,12 +175,18 @@ class Mission:
     formation: FormationSpec
     vehicles: tuple[VehicleSpec, ...]  # flown vehicles; index i is MAVLink system i + 1
     virtual_root: Pose | None
-    wind_ne_mps: tuple[float, float]
+    wind: WindSpec
     sitl: SitlSettings
     classification: Classification
     home_point: Home = DEFAULT_HOME
     description: str = ""
+    leader_frame: LeaderFrame = LeaderFrame.GROUND
     extras: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def wind_ne_mps(self) -> tuple[float, float]:
+        """The steady wind as (north, east), m/s."""
+        return self.wind.ne_mps
 
     @property
     def home(self) -> tuple[float, float, float]:

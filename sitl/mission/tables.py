@@ -30,6 +30,7 @@ from sitl.mission.schema import (
     MissionTable,
     Rates,
     SitlSettings,
+    WindSpec,
 )
 
 #: Keys only a virtual leader takes: a flown root starts where its [[vehicles]] entry says.
@@ -115,10 +116,10 @@ def read_gains(r: Reader, data: dict) -> TrackerGains | None:
         return None  # each bad gain is already listed
 
 
-def read_wind(r: Reader, data: dict) -> tuple[float, float]:
-    """[wind] as (north, east), m/s; calm by default."""
+def read_wind(r: Reader, data: dict) -> WindSpec:
+    """[wind]; calm by default."""
     w = r.section(data, "wind", WIND_KEYS)
-    return r.number(w, "north_mps", "wind", default=0.0), r.number(w, "east_mps", "wind", default=0.0)
+    return WindSpec(r.number(w, "north_mps", "wind", default=0.0), r.number(w, "east_mps", "wind", default=0.0))
 
 
 def read_home(r: Reader, data: dict) -> Home:

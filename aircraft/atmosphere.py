@@ -1,0 +1,73 @@
+"""The air an aircraft flies in beyond a steady wind: turbulence and discrete gusts.
+
+Turbulence is JSBSim's MIL-F-8785C / MIL-HDBK-1797 Dryden model (``atmosphere/turb-type``
+3). A :class:`Turbulence` level names the standard's intensity: the wind at 20 ft
+(low-altitude model, below 1000 ft) and the probability-of-exceedance curve (medium and
+high altitudes, above 2000 ft; JSBSim interpolates between). A :class:`Gust` is a
+discrete 1-cosine gust, JSBSim's ``atmosphere/cosine-gust``: it rises over ``ramp_s``,
+holds, and falls over ``ramp_s``, in the local north-east-down frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+
+class Turbulence(StrEnum):
+    """Turbulence intensity (MIL-F-8785C, sec. 3.7.2.1 and fig. 7)."""
+
+    NONE = "none"
+    LIGHT = "light"
+    MODERATE = "moderate"
+    SEVERE = "severe"
+
+    @property
+    def wind_at_20ft_kt(self) -> float:
+        """The low-altitude model's wind speed at 20 ft, kt: 15, 30, 45 (0 for none)."""
+        return _WIND_AT_20FT_KT[self]
+
+    @property
+    def exceedance_index(self) -> int:
+        """Row of the probability-of-exceedance table (JSBSim's ``milspec/severity``):
+        light 10^-2 (3), moderate 10^-3 (4), severe 10^-5 (6); 0 disables."""
+        return _EXCEEDANCE_INDEX[self]
+
+
+_WIND_AT_20FT_KT = {Turbulence.NONE: 0.0, Turbulence.LIGHT: 15.0, Turbulence.MODERATE: 30.0, Turbulence.SEVERE: 45.0}
+_EXCEEDANCE_INDEX = {Turbulence.NONE: 0, Turbulence.LIGHT: 3, Turbulence.MODERATE: 4, Turbulence.SEVERE: 6}
+
+
+@dataclass(frozen=True)
+class Gust:
+    """A discrete 1-cosine gust.
+
+    start_s: simulation time it begins, s. duration_s: its whole length, s, ramps
+    included. north_mps, east_mps, down_mps: the air's velocity at the gust's peak, m/s
+    (added to the steady wind). ramp_s: rise time and fall time, s (each at most half
+    the duration).
+    """
+
+    start_s: float
+    duration_s: float
+    north_mps: float
+    east_mps: float
+    down_mps: float = 0.0
+    ramp_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("start_s", "duration_s", "north_mps", "east_mps", "down_mps", "ramp_s"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"Gust.{name} must be finite, got {getattr(self, name)!r}")
+        if self.start_s < 0:
+            raise ValueError(f"Gust.start_s must be >= 0, got {self.start_s!r}")
+        if not self.duration_s > 0:
+            raise ValueError(f"Gust.duration_s must be positive, got {self.duration_s!r}")
+        if not 0 < self.ramp_s <= 0.5 * self.duration_s:
+            raise ValueError(f"Gust.ramp_s must be in (0, duration_s / 2], got {self.ramp_s!r}")
+
+    @property
+    def peak_mps(self) -> float:
+        """The gust's peak speed, m/s."""
+        return math.sqrt(self.north_mps**2 + self.east_mps**2 + self.down_mps**2)
