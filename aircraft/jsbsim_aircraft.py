@@ -55,6 +55,10 @@ _STATE_PROPERTIES = (
     "velocities/h-dot-fps",
     "attitude/phi-rad",
     "aero/alpha-rad",
+    "ap/air-north-fps",
+    "ap/air-east-fps",
+    "atmosphere/wind-north-fps",
+    "atmosphere/wind-east-fps",
 )
 # Written by every command: true airspeed (ft/s), track rate (rad/s), altitude above sea
 # level (ft), lateral mode (0 track rate, 1 bank hold), bank angle (rad).
@@ -368,7 +372,8 @@ class JSBSimAircraft:
 
     def _read_state(self) -> VehicleState:
         (x_ft, y_ft, z_ft, vx_fps, vy_fps, vz_fps, lat_rad, lon_rad, psi_rad, h_sl_ft,
-         vtrue_fps, track_rate_rps, h_dot_fps, phi_rad, alpha_rad) = [get() for get in self._state_getters]
+         vtrue_fps, track_rate_rps, h_dot_fps, phi_rad, alpha_rad, air_n_fps, air_e_fps, wind_n_fps,
+         wind_e_fps) = [get() for get in self._state_getters]
         # ECEF feet to home NED metres (rotation rows pre-scaled by FT_M, see __init__).
         (n0, n1, n2), (e0, e1, e2), offset = self._ecef_ft_to_ne
         north_m = n0 * x_ft + n1 * y_ft + n2 * z_ft - offset[0]
@@ -392,5 +397,9 @@ class JSBSimAircraft:
             h_dot_fps * FT_M,  # climb_rate_mps
             phi_rad,  # bank_rad
             alpha_rad,  # angle_of_attack_rad
+            # JSBSim's north is the aircraft's; the wind is taken as given in home axes (set_wind)
+            wrap_angle(self._frame.heading_from_local(lat_rad, lon_rad, math.atan2(air_e_fps, air_n_fps))),  # track_rad
+            wind_n_fps * FT_M,  # wind_north_mps
+            wind_e_fps * FT_M,  # wind_east_mps
             self._flown,
         )

@@ -92,6 +92,9 @@ class Unicycle:
             climb_rate_mps=0.0,
             bank_rad=self._bank_rad(),
             angle_of_attack_rad=0.0,
+            track_rad=wrap_angle(self._heading_rad),
+            wind_north_mps=self._wind_ne_mps[0],
+            wind_east_mps=self._wind_ne_mps[1],
             flown=self._flown,
         )
 

@@ -48,8 +48,12 @@ class VehicleState:
     course_rad: direction of the ground velocity, rad. turn_rate_rps: air-relative
     track rate, rad/s (the unicycle's omega). velocity_north_mps, velocity_east_mps:
     ground velocity, m/s. climb_rate_mps: vertical speed, up positive, m/s. bank_rad:
-    roll angle, right wing down positive. angle_of_attack_rad: rad. flown: the clamped
-    command being flown.
+    roll angle, right wing down positive. angle_of_attack_rad: rad. track_rad: the
+    air-relative track angle, the direction of the velocity through the air (ground
+    velocity less the wind), in (-pi, pi]: the heading of the unicycle the aircraft is
+    (it differs from the nose heading by the sideslip). wind_north_mps, wind_east_mps:
+    the wind at the aircraft without its turbulence (steady wind plus any gust), m/s
+    toward north and east. flown: the clamped command being flown.
     """
 
     time_s: float
@@ -66,6 +70,9 @@ class VehicleState:
     climb_rate_mps: float
     bank_rad: float
     angle_of_attack_rad: float
+    track_rad: float
+    wind_north_mps: float
+    wind_east_mps: float
     flown: FlownCommand
 
     def __post_init__(self) -> None:

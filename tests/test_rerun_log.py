@@ -291,7 +291,7 @@ airspeed_mps = 1.0
 def state(time_s: float, north_m: float, east_m: float, heading_rad: float, airspeed_mps: float) -> VehicleState:
     flown = FlownCommand(airspeed_mps, 0.0, 0.0)
     return VehicleState(time_s, north_m, east_m, 0.0, heading_rad, airspeed_mps, airspeed_mps, heading_rad, 0.0,
-                        0.0, 0.0, 0.0, 0.0, 0.0, flown)
+                        0.0, 0.0, 0.0, 0.0, 0.0, heading_rad, 0.0, 0.0, flown)
 
 
 def test_virtual_root_map_conventions_and_events(tmp_path):

@@ -196,7 +196,7 @@ def write_constructed_truth(path: Path, mission, altitude_m, airspeed_mps) -> No
             v, h = airspeed_mps(spec.name, t), altitude_m(spec.name, t)
             flown = FlownCommand(spec.airspeed_mps, 0.0, spec.altitude_m)
             states.append(VehicleState(t, spec.north_m + spec.airspeed_mps * t, spec.east_m, h, 0.0, v, v, 0.0,
-                                       0.0, v, 0.0, 0.0, 0.0, 0.0, flown))
+                                       0.0, v, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, flown))
         recorder.on_tick(t, states, [False] * len(states))
     recorder.close()
 
