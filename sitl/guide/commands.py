@@ -3,18 +3,20 @@ tick, an airspeed when it has changed enough, an altitude when it changes.
 
 Why a bank angle can stand for a turn rate. Theorem 1's heading feedback,
 omega_1 = -k2 sigma(2 sin(theta_1 - phi)) + varpi, is computed every tick from the heading
-the aircraft reports (ATTITUDE.yaw), and the parents' turn rates come from their measured
-tracks (:class:`guidance.track.TrackRateEstimator`), never from what was commanded. The
-bank phi = atan(v omega / g) is a model of the turn the autopilot will fly; whatever it
-gets wrong (the roll response's lag, an airspeed off its command, sideslip, an autopilot
-that holds the bank a little off) is a turn-rate error d(t) the law sees as heading error:
-e = theta_1 - phi obeys e' = -k2 sigma(2 sin e) + d(t), so e stays where k2 sigma(2 sin e)
-balances d (about d / (2 k2) for small d) and goes back to zero when d does, and the
-position loop u = -k1 sigma(p) + v0 R0 e1 takes up the slack. The conversion needs no
-tuning and the bank model's error is corrected by the law, not by an inner loop of ours.
-The flown root has no law of its own, so it gets the same heading feedback about its
-profile's heading (:class:`guidance.root.RootHeadingHold`): it turns at omega0 even when
-its bank turns it a little off.
+the aircraft's telemetry gives (its air-relative track), and the parents' turn rates come
+from their measured tracks (:class:`guidance.track.TrackRateEstimator`), never from what was
+commanded. The bank phi = atan(v omega / (kappa g)) is a model of the turn the autopilot
+will fly; whatever it gets wrong (the roll response's lag, an airspeed off its command, a
+gust) is a turn-rate error d(t) the law sees as heading error: e = theta_1 - phi obeys
+e' = -k2 sigma(2 sin e) + d(t), so e stays where k2 sigma(2 sin e) balances d (about
+d / (2 k2) for small d) and goes back to zero when d does, and the position loop
+u = -k1 sigma(p) + v0 R0 e1 takes up the slack. A steady d would leave a steady heading
+offset, and so a steady formation error; the part of it that is the aircraft's own (it
+turns 0.8 % slow at a given bank) is measured as the turn efficiency kappa
+(:class:`guidance.bank.TurnEfficiency`, from the aircraft's reported roll, airspeed and
+track rate) and taken out of the bank. The flown root has no law of its own, so it gets
+the same heading feedback about its profile's heading (:class:`guidance.root.RootHeadingHold`):
+it turns at omega0 even when its bank turns it a little off.
 
 The airspeed goes by a command that the autopilot acknowledges, so it is not sent every
 tick: only when it has moved by more than :attr:`AirspeedRule.deadband_fraction` of the
@@ -30,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from guidance.bank import bank_command
+from guidance.bank import TurnEfficiency, bank_command
 from guidance.controller import GuidanceCommand
 from sitl.guide.dialect import Limits, OutputDialect, Setpoint
 
@@ -117,11 +119,18 @@ class AircraftOutput:
         self.airspeed = AirspeedSender(rule)
         self.altitude = HeldValue()
         self.counts = OutputCounts()
+        self.turn_efficiency = TurnEfficiency()
+
+    def observe_turn(self, time_s: float, bank_rad: float, airspeed_mps: float, turn_rate_rps: float) -> None:
+        """The aircraft's measured roll (rad), true airspeed (m/s) and track rate (rad/s) at
+        ``time_s`` (s): they calibrate the bank model (:class:`TurnEfficiency`)."""
+        self.turn_efficiency.update(time_s, bank_rad, airspeed_mps, turn_rate_rps)
 
     def setpoint(self, time_s: float, command: GuidanceCommand) -> TickOutput:
         """The setpoint for ``command`` at ``time_s``; marks what it sends as sent."""
         limits = self.limits
-        bank = bank_command(command.airspeed_mps, command.turn_rate_rps, limits.roll_limit_rad)
+        bank = bank_command(command.airspeed_mps, command.turn_rate_rps, limits.roll_limit_rad,
+                            self.turn_efficiency.value)
         self.counts.bank_clamped += bank.clamped
         self.counts.attitude_targets += 1
         airspeed_mps = min(max(command.airspeed_mps, limits.airspeed_min_mps), limits.airspeed_max_mps)
