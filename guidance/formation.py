@@ -224,7 +224,7 @@ def airspeed_bounds(
     wind_mps: float = 0.0,
     ground_root: bool = False,
 ) -> dict[str, AirspeedBounds]:
-    """Commanded-airspeed range of every vehicle (docs/paper.md §4, §7).
+    """Commanded-airspeed range of every vehicle (docs/paper.md §4, §8).
 
     The root flies the profile itself. For a child of the root the range is guaranteed at
     all times: ||u_i - v_tilde_i R_tilde_i e1|| = k1 ||sigma|| < k1 sup||sigma||. Deeper

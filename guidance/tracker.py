@@ -10,7 +10,7 @@ In angles: calR0 = R(phi) with phi = atan2(u_y, u_x), (R01 - R01^T)^vee = 2 sin(
 and varpi0 = phi' = (u_x u_y' - u_y u_x') / ||u||^2, with u' computed from the kinematics
 (docs/paper.md §2), not by differencing phi.
 
-In wind (docs/paper.md §7) the vehicle moves as p1' = v1 R1 e1 + w: it is a unicycle in an
+In wind (docs/paper.md §8) the vehicle moves as p1' = v1 R1 e1 + w: it is a unicycle in an
 air mass moving at w, its heading theta1 the air-relative track angle. The law then runs
 over the ground: (2) gives the desired ground velocity, the target's own ground velocity
 being v0 R0 e1 + d (d the velocity of the frame the target's unicycle moves in: w for an
