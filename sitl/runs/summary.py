@@ -2,8 +2,9 @@
 
 Airspeeds come from the bridge's truth record, never from commands. Formation errors
 are distances to each follower's adjoint orbit g_j g_bar_ji (eq. (19)), computed from
-the parent's true pose and velocities. The summary is built as dataclasses and turned
-into JSON in one place (:meth:`Summary.to_dict`).
+the parent's true position, air-relative track angle (the unicycle's heading) and
+velocities. The summary is built as dataclasses and turned into JSON in one place
+(:meth:`Summary.to_dict`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,16 @@ import numpy as np
 
 from sitl.bridge.truth import Truth, load_truth
 from sitl.mission.load import UNICYCLE, Mission, VehicleSpec
-from sitl.runs.tracks import Track, adjoint_targets, convergence_time, member_tracks, relative_positions
+from sitl.runs.tracks import (
+    GuidanceRecord,
+    Track,
+    follower_figures,
+    load_guidance_record,
+    member_tracks,
+    relative_positions,
+    settled_start,
+    wind_errors,
+)
 
 #: An aircraft lower than this above home has hit the ground.
 CRASH_HEIGHT_M = 1.0
@@ -26,7 +36,14 @@ CRASH_HEIGHT_M = 1.0
 
 @dataclass(frozen=True)
 class VehicleSummary:
-    """One flown vehicle over the run (formation fields are None for the root)."""
+    """One flown vehicle over the run (formation fields are None for the root).
+
+    formation_error_final_m: RMS distance to the target over the last fifth of the run.
+    formation_error_{mean,rms,p95,max}_m: the distance over the settled part, which starts
+    at settled_from_s (the convergence time, or the second half's start if the follower
+    never converged). wind_used_rms_error_mps, wind_estimate_rms_error_mps: RMS error of
+    the wind the guidance used and of its own estimate against the true wind over the
+    settled part (the second half for the root), m/s; None when the run did not record them."""
 
     name: str
     system_id: int
@@ -40,6 +57,11 @@ class VehicleSummary:
     min_altitude_m: float
     min_commanded_airspeed_mps: float | None
     formation_error_final_m: float | None
+    formation_error_mean_m: float | None
+    formation_error_rms_m: float | None
+    formation_error_p95_m: float | None
+    formation_error_max_m: float | None
+    settled_from_s: float | None
     convergence_time_s: float | None
     final_relative_position_m: list[float] | None
     failsafe_s: float
@@ -47,6 +69,28 @@ class VehicleSummary:
     airspeed_above_stall: bool
     crashed: bool
     lost_contact: bool
+    wind_used_rms_error_mps: float | None = None
+    wind_estimate_rms_error_mps: float | None = None
+
+
+@dataclass(frozen=True)
+class WindSummary:
+    """The mission's air: steady wind (north, east, speed, m/s), turbulence level, number of
+    discrete gusts, and the frame a virtual leader moves in."""
+
+    north_mps: float
+    east_mps: float
+    speed_mps: float
+    turbulence: str
+    gusts: int
+    leader_frame: str
+
+    @classmethod
+    def of(cls, mission: Mission) -> WindSummary:
+        """The wind entry of ``mission``."""
+        wind = mission.wind
+        return cls(wind.north_mps, wind.east_mps, wind.speed_mps, wind.turbulence.value, len(wind.gusts),
+                   mission.leader_frame.value)
 
 
 @dataclass(frozen=True)
@@ -121,6 +165,7 @@ class Summary:
     real_time_factor: float | None
     tolerance_m: float
     min_separation_m: float | None
+    wind: WindSummary
     mavlink: MavlinkCounts
     checks: Checks
     vehicles: list[VehicleSummary]
@@ -138,7 +183,7 @@ class Summary:
         processes = fields.pop("processes")
         ordered = {key: fields[key] for key in ("mission", "mission_file", "formation_type", "clock", "sim_time_s",
                                                 "wall_time_s", "real_time_factor", "tolerance_m", "min_separation_m",
-                                                "mavlink", "checks")}
+                                                "wind", "mavlink", "checks")}
         ordered["ok"] = self.ok
         ordered["vehicles"] = fields["vehicles"]
         ordered["pairs"] = fields["pairs"]
@@ -157,47 +202,33 @@ def _load_json(path: Path) -> dict[str, Any]:
     return json.loads(path.read_text()) if path.exists() else {}
 
 
-def _commanded_airspeeds(run_dir: Path) -> tuple[list[str], np.ndarray] | None:
-    """(names, commanded airspeed per tick and vehicle) from guidance.npz, if the run wrote one."""
-    if not (run_dir / "guidance.npz").exists():
-        return None
-    with np.load(run_dir / "guidance.npz") as g:
-        return list(g["names"]), g["commanded_airspeed_mps"].copy()
-
-
 def vehicle_summary(
     mission: Mission,
     spec: VehicleSpec,
     truth: Truth,
     tracks: dict[str, Track],
-    commanded: tuple[list[str], np.ndarray] | None,
+    guidance: GuidanceRecord | None,
     failsafe_s: float,
 ) -> VehicleSummary:
-    """One flown vehicle's figures; formation errors over the last fifth of the run."""
+    """One flown vehicle's figures (see :class:`VehicleSummary` for the windows)."""
     n = truth.vehicle(spec.name)
-    member = mission.tree.member(spec.name)
     airspeed = truth.airspeed_mps[:, n]
-    n_ticks = len(truth.time_s)
-    last_fifth = slice(int(math.floor(0.8 * (n_ticks - 1))), n_ticks)
     min_commanded = None
-    if commanded is not None and spec.name in commanded[0]:
-        column = commanded[1][:, commanded[0].index(spec.name)]
-        if np.isfinite(column).any():
-            min_commanded = float(np.nanmin(column))
-    error = convergence = relative = None
-    if member.parent is not None and member.offset is not None:
-        parent, own = tracks[member.parent], tracks[spec.name]
-        tn, te, _ = adjoint_targets(parent, member.offset.forward_m, member.offset.right_m)
-        distance = np.hypot(own.north_m - tn, own.east_m - te)
-        error = float(np.sqrt(np.mean(distance[last_fifth] ** 2)))
-        convergence = convergence_time(truth.time_s, distance, mission.tolerance_m)
-        relative = [float(x) for x in relative_positions(parent, own)[-1]]
+    commanded = None if guidance is None else guidance.column("commanded_airspeed_mps", spec.name)
+    if commanded is not None and np.isfinite(commanded).any():
+        min_commanded = float(np.nanmin(commanded))
+    formation = follower_figures(mission, spec.name, truth, tracks)
+    settled_from_s = formation.settled_from_s
+    if settled_from_s is None:
+        settled_from_s = float(truth.time_s[settled_start(truth.time_s, None)])
+    used_error, estimate_error = wind_errors(truth, guidance, spec.name, settled_from_s)
+    mean_m, rms_m, p95_m, max_m = formation.statistics
     min_airspeed = float(airspeed.min())
     min_altitude = float(truth.altitude_m[:, n].min())
     return VehicleSummary(
         name=spec.name,
         system_id=mission.system_id(spec.name),
-        parent=member.parent,
+        parent=mission.tree.member(spec.name).parent,
         aircraft=spec.aircraft,
         stall_airspeed_mps=spec.envelope.stall_airspeed_mps,
         min_airspeed_mps=min_airspeed,
@@ -206,14 +237,21 @@ def vehicle_summary(
         final_turn_rate_rps=float(truth.turn_rate_rps[-1, n]),
         min_altitude_m=min_altitude,
         min_commanded_airspeed_mps=min_commanded,
-        formation_error_final_m=error,
-        convergence_time_s=convergence,
-        final_relative_position_m=relative,
+        formation_error_final_m=formation.final_m,
+        formation_error_mean_m=mean_m,
+        formation_error_rms_m=rms_m,
+        formation_error_p95_m=p95_m,
+        formation_error_max_m=max_m,
+        settled_from_s=formation.settled_from_s,
+        convergence_time_s=formation.convergence_s,
+        final_relative_position_m=formation.relative_m,
         failsafe_s=failsafe_s,
         clamped_s=float(truth.clamped[:, n].sum() / mission.rates.guidance_hz),
         airspeed_above_stall=bool(min_airspeed > spec.envelope.stall_airspeed_mps) and bool(airspeed.min() > 0),
         crashed=spec.aircraft != UNICYCLE and min_altitude < CRASH_HEIGHT_M,
         lost_contact=bool(truth.failsafe[-1, n]) or failsafe_s >= mission.duration_s - 1e-9,
+        wind_used_rms_error_mps=used_error,
+        wind_estimate_rms_error_mps=estimate_error,
     )
 
 
@@ -255,12 +293,12 @@ def summarize(
     truth = load_truth(run_dir / "truth.npz")
     bridge = _load_json(run_dir / "bridge.json")
     guide = _load_json(run_dir / "guidance.json")
-    commanded = _commanded_airspeeds(run_dir)
+    guidance = load_guidance_record(run_dir)
     tracks = member_tracks(mission, truth)
     n_ticks = len(truth.time_s)
     failsafe_s = bridge.get("failsafe_s", {})
     vehicles = [
-        vehicle_summary(mission, spec, truth, tracks, commanded, float(failsafe_s.get(spec.name, 0.0)))
+        vehicle_summary(mission, spec, truth, tracks, guidance, float(failsafe_s.get(spec.name, 0.0)))
         for spec in mission.vehicles
     ]
     pairs = pair_statistics(tracks, list(mission.tree.names), slice(int(math.floor(0.5 * (n_ticks - 1))), n_ticks))
@@ -284,6 +322,7 @@ def summarize(
         real_time_factor=sim_time_s / wall if wall and wall > 0 else None,
         tolerance_m=mission.tolerance_m,
         min_separation_m=min_separation_m(truth),
+        wind=WindSummary.of(mission),
         mavlink=mavlink_counts(bridge, guide),
         checks=checks,
         vehicles=vehicles,
@@ -317,22 +356,30 @@ def pair_statistics(tracks: dict[str, Track], names: list[str], window: slice) -
     return result
 
 
+def _figure(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
 def table(summary: Summary) -> str:
-    """A short fixed-width table of a summary, ending with the checks and why a run failed."""
+    """A short fixed-width table of a summary, ending with the checks and why a run failed.
+
+    ``err m`` is the final formation error; ``rms m``, ``p95 m``, ``max m`` are over the settled part."""
     lines = [
         (f"{summary.mission}: {summary.formation_type}, {summary.sim_time_s:.1f} s simulated in "
          f"{summary.wall_time_s:.1f} s ({summary.real_time_factor or 0:.0f}x real time)"),
         (f"{'vehicle':<13}{'parent':<13}{'aircraft':<10}{'min v':>8}{'stall':>8}{'final v':>9}{'err m':>9}"
-         f"{'conv s':>8}{'failsafe':>9}"),
+         f"{'rms m':>7}{'p95 m':>7}{'max m':>7}{'conv s':>8}{'failsafe':>9}"),
     ]
     for v in summary.vehicles:
-        err = "-" if v.formation_error_final_m is None else f"{v.formation_error_final_m:.3g}"
+        err, rms, p95, worst = (_figure(x) for x in (v.formation_error_final_m, v.formation_error_rms_m,
+                                                     v.formation_error_p95_m, v.formation_error_max_m))
         conv = "-" if v.convergence_time_s is None else f"{v.convergence_time_s:.1f}"
         if v.parent is not None and v.convergence_time_s is None:
             conv = "never"
         lines.append(
             f"{v.name:<12} {v.parent or '-':<12} {v.aircraft:<10}{v.min_airspeed_mps:8.2f}"
-            f"{v.stall_airspeed_mps:8.1f}{v.final_airspeed_mps:9.3f}{err:>9}{conv:>8}{v.failsafe_s:9.1f}"
+            f"{v.stall_airspeed_mps:8.1f}{v.final_airspeed_mps:9.3f}{err:>9}{rms:>7}{p95:>7}{worst:>7}"
+            f"{conv:>8}{v.failsafe_s:9.1f}"
         )
     link = summary.mavlink
     sep = summary.min_separation_m

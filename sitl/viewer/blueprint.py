@@ -81,6 +81,8 @@ def series_styles(name: str, rgb: RGB, follower: bool) -> dict[str, SeriesStyle]
         "turn_rate_rps/flown": SeriesStyle(f"{name} flown (clamped)", light, 1.0),
         "altitude_m/truth": SeriesStyle(f"{name} truth", rgb, 2.0),
         "altitude_m/command": SeriesStyle(f"{name} command", light, 1.0),
+        "wind_mps/north": SeriesStyle(f"{name} wind north", rgb, 1.5),
+        "wind_mps/east": SeriesStyle(f"{name} wind east", lighter(rgb, 0.35), 1.5),
     }
     if follower:
         styles.update({
@@ -174,6 +176,7 @@ def default_blueprint(mission: Mission) -> Any:
         series("position relative to parent (m, parent's body frame)", per_vehicle("relative_position_m", followers)),
         series("altitude (m)", per_vehicle("altitude_m", names)),
         series("airspeed above stall (m/s)", per_vehicle("stall_margin_mps", names)),
+        series("wind at the aircraft (m/s, toward north, east)", per_vehicle("wind_mps", names)),
     )
     below = rrb.Tabs(
         rrb.TextLogView(origin="/events", name="events"),

@@ -5,7 +5,8 @@ the commands guidance asked for into a :class:`~sitl.viewer.buffer.TickBuffer` (
 Rerun call); about once a second of wall time, and when the run ends, it sends
 everything new with ``send_columns`` on a ``sim_time`` timeline (seconds), one call per
 entity. Targets, distances and relative positions are derived from the truth with the
-mission's tree, as :mod:`sitl.runs.summary` does, so the viewer and summary.json agree.
+mission's tree, as :mod:`sitl.runs.summary` does (headings are air-relative track
+angles), so the viewer and summary.json agree; the drawn aircraft point their noses (yaw).
 Where the recording goes is :mod:`sitl.viewer.output`; how it looks is
 :mod:`sitl.viewer.blueprint`.
 
@@ -28,9 +29,9 @@ from aircraft.vehicle import VehicleCommand, VehicleState
 from guidance.controller import VirtualLeader
 from sitl.bridge.clock import tick_count
 from sitl.mission.load import Mission
-from sitl.runs.tracks import Track, adjoint_targets, convergence_time, relative_positions
+from sitl.runs.tracks import Track, adjoint_targets, convergence_time, relative_positions, target_distances
 from sitl.viewer.blueprint import TIMELINE, default_blueprint, length_scale_m, log_static, member_colors
-from sitl.viewer.buffer import ALT, CMD_ALT, CMD_V, CMD_W, FLOWN_V, FLOWN_W, HDG, E, N, TickBuffer, V, W
+from sitl.viewer.buffer import ALT, CMD_ALT, CMD_V, CMD_W, FLOWN_V, FLOWN_W, HDG, TRK, WE, WN, E, N, TickBuffer, V, W
 from sitl.viewer.output import RerunOutput, open_sinks
 
 if TYPE_CHECKING:
@@ -106,10 +107,11 @@ class RerunLogger:
         # members: flown vehicles in bridge order, then a virtual root
         self.members = self.vehicles + ((root,) if self.virtual_root else ())
         self._links = mission.tree.links
-        leader = VirtualLeader(mission.formation.profile, mission.virtual_root) if mission.virtual_root else None
+        leader = (VirtualLeader(mission.formation.profile, mission.virtual_root, mission.leader_frame)
+                  if mission.virtual_root else None)
         capacity = tick_count(mission.duration_s, mission.rates.guidance_hz) + 1  # grows if a run goes on
         self._buffer = TickBuffer(self.members, len(self.vehicles), capacity, leader,
-                                  mission.formation.altitudes_m.get(root, 0.0))
+                                  mission.formation.altitudes_m.get(root, 0.0), mission.wind_ne_mps)
         self._map_stride = max(1, round(mission.rates.guidance_hz / map_rate_hz))
         self._trail_stride = max(1, round(TRAIL_S / TRAIL_POINTS * mission.rates.guidance_hz))
         self._arrow_m = 0.4 * length_scale_m(mission)
@@ -195,7 +197,7 @@ class RerunLogger:
     def _track(self, name: str, rows: slice | np.ndarray) -> Track:
         k = self._buffer.column(name)
         p = self._buffer.pose[rows]
-        return Track(p[:, N, k], p[:, E, k], p[:, HDG, k], p[:, V, k], p[:, W, k])
+        return Track(p[:, N, k], p[:, E, k], p[:, TRK, k], p[:, V, k], p[:, W, k], p[:, HDG, k])
 
     def _send(self, path: str, time_s: np.ndarray, columns: Any) -> None:
         self._rec.send_columns(path, indexes=[self._rr.TimeColumn(TIMELINE, duration=time_s)], columns=columns)
@@ -230,6 +232,8 @@ class RerunLogger:
             self._scalars(f"{base}/turn_rate_rps/truth", t, pose[:, W, k])
             self._scalars(f"{base}/turn_rate_rps/flown", t, cmd[:, FLOWN_W, k])
             self._scalars(f"{base}/altitude_m/truth", t, pose[:, ALT, k])
+            self._scalars(f"{base}/wind_mps/north", t, pose[:, WN, k])
+            self._scalars(f"{base}/wind_mps/east", t, pose[:, WE, k])
             asked = ~np.isnan(cmd[:, CMD_V, k])
             if asked.any():  # only when the bridge reports commands
                 ta = t[asked]
@@ -244,8 +248,7 @@ class RerunLogger:
         t = self._buffer.time_s[rows]
         for link in self._links:
             parent, own = self._track(link.parent, rows), self._track(link.name, rows)
-            tn, te, _ = adjoint_targets(parent, link.offset.forward_m, link.offset.right_m)
-            distance = np.hypot(own.north_m - tn, own.east_m - te)
+            distance = target_distances(parent, own, link.offset.forward_m, link.offset.right_m)
             self._buffer.distance_m[rows, self._buffer.column(link.name)] = distance
             relative = relative_positions(parent, own)
             base = f"vehicles/{link.name}"
@@ -274,7 +277,7 @@ class RerunLogger:
         self._send_edges(ticks)
 
     def _send_poses(self, ticks: np.ndarray) -> None:
-        """Each member's heading arrow and its trail over the last :data:`TRAIL_S` seconds."""
+        """Each member's nose arrow (its yaw) and its trail over the last :data:`TRAIL_S` seconds."""
         rr, p, arrow = self._rr, self._buffer.pose, self._arrow_m
         t = self._buffer.time_s[ticks]
         # trail sample rows: oldest first, the newest being the tick itself
