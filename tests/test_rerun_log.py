@@ -60,9 +60,18 @@ def body_axes(heading_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return forward, right
 
 
+def air_track(truth: Truth) -> np.ndarray:
+    """The truth's air-relative track angles (the unicycle headings the logger uses); a
+    record without them cannot check the logger's geometry to the bit."""
+    if not hasattr(truth, "track_rad"):
+        pytest.skip("this truth.npz has no track_rad column")
+    return truth.track_rad
+
+
 def follower_geometry(mission: Mission, truth: Truth, name: str) -> dict[str, np.ndarray]:
     """Follower ``name``'s target, distance to it, and position in its parent's frame,
-    from the parent's true pose and (v, omega) and the mission's offset (x_bar, y_bar):
+    from the parent's true position, air-relative track angle psi_j (the unicycle's
+    heading, not the yaw) and (v, omega) and the mission's offset (x_bar, y_bar):
     the adjoint orbit g_j g_bar_ji of the paper's eq. (19) puts the target at
     p_j + x_bar forward_j + y_bar right_j with heading psi_j + theta_bar, where
     theta_bar = atan2(omega_j x_bar, v_j - omega_j y_bar) is eq. (9).
@@ -72,7 +81,8 @@ def follower_geometry(mission: Mission, truth: Truth, name: str) -> dict[str, np
     x_bar, y_bar = member.offset.forward_m, member.offset.right_m
     parent = np.stack([truth.north_m[:, j], truth.east_m[:, j]], axis=1)
     own = np.stack([truth.north_m[:, i], truth.east_m[:, i]], axis=1)
-    forward, right = body_axes(truth.heading_rad[:, j])
+    heading = air_track(truth)[:, j]
+    forward, right = body_axes(heading)
     target = parent + x_bar * forward + y_bar * right
     v, omega = truth.airspeed_mps[:, j], truth.turn_rate_rps[:, j]
     theta_bar = np.arctan2(omega * x_bar, v - omega * y_bar)
@@ -81,7 +91,7 @@ def follower_geometry(mission: Mission, truth: Truth, name: str) -> dict[str, np
     return {
         "target_north_m": target[:, 0],
         "target_east_m": target[:, 1],
-        "target_heading_rad": truth.heading_rad[:, j] + theta_bar,
+        "target_heading_rad": heading + theta_bar,
         "distance_m": np.linalg.norm(own - target, axis=1),
         "forward_m": np.einsum("kd,kd->k", delta, forward),
         "right_m": np.einsum("kd,kd->k", delta, right),

@@ -3,7 +3,9 @@
 Reads what ``formation run`` leaves in a run folder: truth.npz (the simulator's truth),
 mission.toml (the mission, copied there by the run), summary.json and, when present,
 guidance.npz (the commands guidance computed). Targets and relative positions come from
-:mod:`sitl.runs.summary`, so the figures agree with summary.json. Needs matplotlib (the
+:mod:`sitl.runs.tracks`, as summary.json's do, so the figures agree with it: each
+member's heading is its air-relative track angle; the darts drawn for the aircraft
+point along their noses (the yaw). Needs matplotlib (the
 ``plot`` extra); it is imported here only, with the Agg backend (no display needed).
 """
 
@@ -17,7 +19,7 @@ import numpy as np
 
 from sitl.bridge.truth import Truth, load_truth
 from sitl.mission.load import Mission, MissionError, load_mission
-from sitl.runs.tracks import Track, adjoint_targets, member_tracks, relative_positions
+from sitl.runs.tracks import Track, member_tracks, relative_positions, target_distances
 
 #: The figures written, by file name.
 FIGURES = (
@@ -161,7 +163,7 @@ def _trajectories(ax: Any, mission: Mission, tracks: dict[str, Track], time_s: n
             ax.plot([p.east_m[row], c.east_m[row]], [p.north_m[row], c.north_m[row]], "-", color="0.2", lw=0.8)
         for name in mission.tree.names:
             track = tracks[name]
-            ax.plot(track.east_m[row], track.north_m[row], linestyle="none", marker=_dart(track.heading_rad[row]),
+            ax.plot(track.east_m[row], track.north_m[row], linestyle="none", marker=_dart(track.nose_rad[row]),
                     markersize=11, color=colors[name], markeredgecolor="black", markeredgewidth=0.5)
         ax.annotate(f"t = {time_s[row]:.0f} s", (tracks[root].east_m[row], tracks[root].north_m[row]),
                     textcoords="offset points", xytext=(8, 8), fontsize=8)
@@ -193,9 +195,14 @@ def _relative_positions(plt: Any, mission: Mission, tracks: dict[str, Track], ti
 
 
 def _headings(ax: Any, mission: Mission, tracks: dict[str, Track], time_s: np.ndarray, colors: dict) -> None:
+    """The unicycle headings (air-relative track angles) and, thin, the aircraft's yaws."""
     for name in mission.tree.names:
-        ax.plot(time_s, np.unwrap(tracks[name].heading_rad), color=colors[name], lw=1.2, label=_label(mission, name))
-    _finish_axes(ax, "sim time (s)", "heading, unwrapped (rad)", "headings (from north toward east)")
+        track = tracks[name]
+        ax.plot(time_s, np.unwrap(track.heading_rad), color=colors[name], lw=1.2, label=_label(mission, name))
+        if track.yaw_rad is not None:
+            ax.plot(time_s, np.unwrap(track.yaw_rad), color=colors[name], lw=0.7, ls=":", label=f"{name} yaw")
+    _finish_axes(ax, "sim time (s)", "heading, unwrapped (rad)",
+                 "air-relative track angles (dotted: yaw), from north toward east")
 
 
 def _commanded(guidance: dict | None, key: str, name: str) -> tuple[np.ndarray, np.ndarray] | None:
@@ -235,9 +242,8 @@ def _turn_rates(ax: Any, mission: Mission, truth: Truth, guidance: dict | None, 
 def _target_distances(ax: Any, mission: Mission, tracks: dict[str, Track], time_s: np.ndarray, colors: dict) -> None:
     """Distance of each follower to its adjoint-orbit target, log scale, with the tolerance."""
     for member in mission.tree.links:
-        tn, te, _ = adjoint_targets(tracks[member.parent], member.offset.forward_m, member.offset.right_m)
-        own = tracks[member.name]
-        distance = np.hypot(own.north_m - tn, own.east_m - te)
+        distance = target_distances(tracks[member.parent], tracks[member.name], member.offset.forward_m,
+                                    member.offset.right_m)
         ax.semilogy(time_s, np.maximum(distance, 1e-12), color=colors[member.name], lw=1.2, label=member.name)
     ax.axhline(mission.tolerance_m, color="0.3", lw=0.8, ls="--", label=f"tolerance {mission.tolerance_m:g} m")
     ax.set_xlabel("sim time (s)")
