@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from constructed import vehicle_state
 from test_summary_stats import FORWARD_M, RIGHT_M, SIDESLIP_RAD, SPEED_MPS, TURN_RPS, VIRTUAL, circle, pair_mission
 
 from aircraft.envelope import FlownCommand
@@ -27,9 +28,11 @@ def windy_state(t, north_m, east_m, track_rad, yaw_rad, speed_mps, turn_rps, win
     """A state whose air velocity is along ``track_rad``; the ground velocity adds the wind."""
     vn = speed_mps * math.cos(track_rad) + wind_ne_mps[0]
     ve = speed_mps * math.sin(track_rad) + wind_ne_mps[1]
-    return VehicleState(t, north_m, east_m, 100.0, yaw_rad, speed_mps, math.hypot(vn, ve), math.atan2(ve, vn),
-                        turn_rps, vn, ve, 0.0, 0.0, 0.0, track_rad, wind_ne_mps[0], wind_ne_mps[1],
-                        FlownCommand(speed_mps, turn_rps, 100.0))
+    return vehicle_state(time_s=t, north_m=north_m, east_m=east_m, altitude_m=100.0, heading_rad=yaw_rad,
+                         airspeed_mps=speed_mps, ground_speed_mps=math.hypot(vn, ve), course_rad=math.atan2(ve, vn),
+                         turn_rate_rps=turn_rps, velocity_north_mps=vn, velocity_east_mps=ve, track_rad=track_rad,
+                         wind_north_mps=wind_ne_mps[0], wind_east_mps=wind_ne_mps[1],
+                         flown=FlownCommand(speed_mps, turn_rps, 100.0))
 
 
 def test_targets_follow_the_track_and_noses_the_yaw(tmp_path):

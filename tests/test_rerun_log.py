@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from constructed import vehicle_state
 
 from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState
 from sitl.bridge.truth import Truth, load_truth
@@ -300,8 +301,10 @@ airspeed_mps = 1.0
 
 def state(time_s: float, north_m: float, east_m: float, heading_rad: float, airspeed_mps: float) -> VehicleState:
     flown = FlownCommand(airspeed_mps, 0.0, 0.0)
-    return VehicleState(time_s, north_m, east_m, 0.0, heading_rad, airspeed_mps, airspeed_mps, heading_rad, 0.0,
-                        0.0, 0.0, 0.0, 0.0, 0.0, heading_rad, 0.0, 0.0, flown)
+    # calm air, no sideslip: yaw, course and air-relative track are one heading
+    return vehicle_state(time_s=time_s, north_m=north_m, east_m=east_m, heading_rad=heading_rad,
+                         airspeed_mps=airspeed_mps, ground_speed_mps=airspeed_mps, course_rad=heading_rad,
+                         track_rad=heading_rad, flown=flown)
 
 
 def test_virtual_root_map_conventions_and_events(tmp_path):

@@ -15,9 +15,9 @@ import json
 from pathlib import Path
 
 import pytest
+from constructed import vehicle_state
 
 from aircraft.envelope import FlownCommand
-from aircraft.vehicle import VehicleState
 from sitl.bridge.truth import TruthRecorder
 from sitl.cli import main
 from sitl.mission.load import load_mission
@@ -195,8 +195,10 @@ def write_constructed_truth(path: Path, mission, altitude_m, airspeed_mps) -> No
         for spec in mission.vehicles:
             v, h = airspeed_mps(spec.name, t), altitude_m(spec.name, t)
             flown = FlownCommand(spec.airspeed_mps, 0.0, spec.altitude_m)
-            states.append(VehicleState(t, spec.north_m + spec.airspeed_mps * t, spec.east_m, h, 0.0, v, v, 0.0,
-                                       0.0, v, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, flown))
+            # calm air, flying north: heading, course and air-relative track are all 0
+            states.append(vehicle_state(time_s=t, north_m=spec.north_m + spec.airspeed_mps * t, east_m=spec.east_m,
+                                        altitude_m=h, airspeed_mps=v, ground_speed_mps=v, velocity_north_mps=v,
+                                        flown=flown))
         recorder.on_tick(t, states, [False] * len(states))
     recorder.close()
 

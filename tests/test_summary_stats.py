@@ -16,6 +16,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from constructed import vehicle_state
 
 from aircraft.atmosphere import Gust, Turbulence
 from aircraft.envelope import FlownCommand
@@ -127,8 +128,10 @@ def circle(t: float, track0_rad: float = 0.0) -> tuple[float, float, float]:
 def calm_state(t, north_m, east_m, track_rad, yaw_rad, speed_mps, turn_rps) -> VehicleState:
     """A state in calm air: ground velocity = air velocity, so course = track."""
     vn, ve = speed_mps * math.cos(track_rad), speed_mps * math.sin(track_rad)
-    return VehicleState(t, north_m, east_m, 100.0, yaw_rad, speed_mps, speed_mps, track_rad, turn_rps, vn, ve,
-                        0.0, 0.0, 0.0, track_rad, 0.0, 0.0, FlownCommand(speed_mps, turn_rps, 100.0))
+    return vehicle_state(time_s=t, north_m=north_m, east_m=east_m, altitude_m=100.0, heading_rad=yaw_rad,
+                         airspeed_mps=speed_mps, ground_speed_mps=speed_mps, course_rad=track_rad,
+                         turn_rate_rps=turn_rps, velocity_north_mps=vn, velocity_east_mps=ve, track_rad=track_rad,
+                         flown=FlownCommand(speed_mps, turn_rps, 100.0))
 
 
 def write_sideslip_flight(out: Path, mission, wing_error_m=lambda t: 0.0) -> None:
@@ -269,6 +272,9 @@ def test_summary_json_names_the_missions_wind(tmp_path):
     assert list(written)[:11] == ["mission", "mission_file", "formation_type", "clock", "sim_time_s", "wall_time_s",
                                   "real_time_factor", "tolerance_m", "min_separation_m", "wind", "mavlink"]
     assert WindSummary.of(mission).turbulence == "none" and WindSummary.of(mission).leader_frame == "ground"
+    text = table(summarize(windy, tmp_path / "run", wall_time_s=1.0))
+    assert "wind 3 m/s north, -4 m/s east; turbulence light; 2 gusts; leader frame air" in text.splitlines()
+    assert not any(line.startswith("wind ") for line in table(summarize(mission, tmp_path / "run")).splitlines())
 
 
 def test_a_run_without_the_wind_columns_still_reads(tmp_path):

@@ -381,6 +381,10 @@ def table(summary: Summary) -> str:
             f"{v.stall_airspeed_mps:8.1f}{v.final_airspeed_mps:9.3f}{err:>9}{rms:>7}{p95:>7}{worst:>7}"
             f"{conv:>8}{v.failsafe_s:9.1f}"
         )
+    w = summary.wind
+    if w.speed_mps > 0 or w.turbulence != "none" or w.gusts:
+        lines.append(f"wind {w.north_mps:g} m/s north, {w.east_mps:g} m/s east; turbulence {w.turbulence}; "
+                     f"{w.gusts} gusts; leader frame {w.leader_frame}")
     link = summary.mavlink
     sep = summary.min_separation_m
     lines.append(
