@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from constructed import vehicle_state
 
 from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState
 from sitl.bridge.truth import Truth, load_truth
@@ -60,9 +61,18 @@ def body_axes(heading_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return forward, right
 
 
+def air_track(truth: Truth) -> np.ndarray:
+    """The truth's air-relative track angles (the unicycle headings the logger uses); a
+    record without them cannot check the logger's geometry to the bit."""
+    if not hasattr(truth, "track_rad"):
+        pytest.skip("this truth.npz has no track_rad column")
+    return truth.track_rad
+
+
 def follower_geometry(mission: Mission, truth: Truth, name: str) -> dict[str, np.ndarray]:
     """Follower ``name``'s target, distance to it, and position in its parent's frame,
-    from the parent's true pose and (v, omega) and the mission's offset (x_bar, y_bar):
+    from the parent's true position, air-relative track angle psi_j (the unicycle's
+    heading, not the yaw) and (v, omega) and the mission's offset (x_bar, y_bar):
     the adjoint orbit g_j g_bar_ji of the paper's eq. (19) puts the target at
     p_j + x_bar forward_j + y_bar right_j with heading psi_j + theta_bar, where
     theta_bar = atan2(omega_j x_bar, v_j - omega_j y_bar) is eq. (9).
@@ -72,7 +82,8 @@ def follower_geometry(mission: Mission, truth: Truth, name: str) -> dict[str, np
     x_bar, y_bar = member.offset.forward_m, member.offset.right_m
     parent = np.stack([truth.north_m[:, j], truth.east_m[:, j]], axis=1)
     own = np.stack([truth.north_m[:, i], truth.east_m[:, i]], axis=1)
-    forward, right = body_axes(truth.heading_rad[:, j])
+    heading = air_track(truth)[:, j]
+    forward, right = body_axes(heading)
     target = parent + x_bar * forward + y_bar * right
     v, omega = truth.airspeed_mps[:, j], truth.turn_rate_rps[:, j]
     theta_bar = np.arctan2(omega * x_bar, v - omega * y_bar)
@@ -81,7 +92,7 @@ def follower_geometry(mission: Mission, truth: Truth, name: str) -> dict[str, np
     return {
         "target_north_m": target[:, 0],
         "target_east_m": target[:, 1],
-        "target_heading_rad": truth.heading_rad[:, j] + theta_bar,
+        "target_heading_rad": heading + theta_bar,
         "distance_m": np.linalg.norm(own - target, axis=1),
         "forward_m": np.einsum("kd,kd->k", delta, forward),
         "right_m": np.einsum("kd,kd->k", delta, right),
@@ -290,8 +301,10 @@ airspeed_mps = 1.0
 
 def state(time_s: float, north_m: float, east_m: float, heading_rad: float, airspeed_mps: float) -> VehicleState:
     flown = FlownCommand(airspeed_mps, 0.0, 0.0)
-    return VehicleState(time_s, north_m, east_m, 0.0, heading_rad, airspeed_mps, airspeed_mps, heading_rad, 0.0,
-                        0.0, 0.0, 0.0, 0.0, 0.0, heading_rad, 0.0, 0.0, flown)
+    # calm air, no sideslip: yaw, course and air-relative track are one heading
+    return vehicle_state(time_s=time_s, north_m=north_m, east_m=east_m, heading_rad=heading_rad,
+                         airspeed_mps=airspeed_mps, ground_speed_mps=airspeed_mps, course_rad=heading_rad,
+                         track_rad=heading_rad, flown=flown)
 
 
 def test_virtual_root_map_conventions_and_events(tmp_path):
