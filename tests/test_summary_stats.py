@@ -182,11 +182,12 @@ def test_statistics_need_a_sample():
         error_statistics(np.zeros(0))
 
 
-def test_the_settled_part_starts_at_convergence_or_at_the_second_half():
+def test_the_settled_part_is_the_second_half_or_from_a_later_convergence():
     time_s = np.arange(11) * 0.5  # 0 .. 5 s
-    assert settled_start(time_s, 2.0) == 4
-    assert settled_start(time_s, 0.0) == 0
-    assert settled_start(time_s, None) == 5  # never converged: the second half, 2.5 s on
+    assert settled_start(time_s, 4.0) == 8  # converged late: from its convergence
+    assert settled_start(time_s, 0.0) == 5  # converged early: the second half, 2.5 s on
+    assert settled_start(time_s, 2.0) == 5
+    assert settled_start(time_s, None) == 5  # never converged: the second half
     assert settled_start(time_s[:10], None) == 4  # an even count: the pair statistics' floor(0.5 (n - 1))
 
 
@@ -196,8 +197,8 @@ def test_the_summary_uses_the_settled_window_both_ways(tmp_path):
     write_sideslip_flight(tmp_path / "in", mission, lambda t: 0.2 * math.sin(t))
     wing = summarize(mission, tmp_path / "in").vehicles[1]
     t = np.arange(201) / 10.0
-    error = np.abs(0.2 * np.sin(t))
-    assert wing.convergence_time_s == 0.0 and wing.settled_from_s == 0.0
+    error = np.abs(0.2 * np.sin(t))[100:]  # converged from the start: the second half
+    assert wing.convergence_time_s == 0.0 and wing.settled_from_s == pytest.approx(10.0)
     assert wing.formation_error_rms_m == pytest.approx(np.sqrt(np.mean(error ** 2)), abs=1e-9)
     assert wing.formation_error_mean_m == pytest.approx(error.mean(), abs=1e-9)
     assert wing.formation_error_p95_m == pytest.approx(np.percentile(error, 95), abs=1e-9)

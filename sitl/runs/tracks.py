@@ -125,11 +125,14 @@ def convergence_time(time_s: np.ndarray, distance_m: np.ndarray, tolerance_m: fl
 
 
 def settled_start(time_s: np.ndarray, convergence_s: float | None) -> int:
-    """First row of the settled part of a run: the convergence time's row, or, for a
-    follower that never converged, the start of the run's second half."""
+    """First row of the settled part of a run: the run's second half (the row the pair
+    statistics' second half starts at), or, for a follower that converged later, its
+    convergence time's row. Starting at the convergence time itself would put the end of
+    the join-up, still at the tolerance, into the statistics."""
+    half = (len(time_s) - 1) // 2
     if convergence_s is None:
-        return (len(time_s) - 1) // 2  # the row the pair statistics' second half starts at
-    return int(np.searchsorted(time_s, convergence_s, side="left"))
+        return half
+    return max(half, int(np.searchsorted(time_s, convergence_s, side="left")))
 
 
 @dataclass(frozen=True)
