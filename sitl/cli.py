@@ -79,12 +79,13 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from guidance.formation import airspeed_bounds
-
     mission = _load(args.mission)
-    bounds = airspeed_bounds(mission.tree, mission.formation.profile, mission.formation.gains)
+    bounds = mission.airspeed_bounds()
     print(f"{mission.path}: ok: {mission.name}, {len(mission.vehicles)} flown vehicles, "
           f"{mission.classification.kind.value} ({mission.classification.reason})")
+    print(f"  {_wind_line(mission)}")
+    if mission.virtual_root is not None:
+        print(f"  leader {mission.tree.root.name}: virtual, frame {mission.leader_frame.value}")
     flown = {v.name for v in mission.vehicles}
     for name in mission.tree.names:
         b = bounds[name]
@@ -92,6 +93,22 @@ def _validate(args: argparse.Namespace) -> int:
         print(f"  {name:<10} {system} commanded airspeed {b.command_min_mps:7.2f} .. {b.command_max_mps:7.2f} m/s"
               f"   steady turn <= {b.turn_rate_max_rps:.4f} rad/s")
     return 0
+
+
+def _wind_line(mission) -> str:
+    """The mission's wind in one line: steady speed and the direction it blows from, deg."""
+    import math
+
+    from aircraft.atmosphere import Turbulence
+
+    wind = mission.wind
+    steady = "calm"
+    if wind.speed_mps > 0:
+        from_deg = math.degrees(math.atan2(-wind.east_mps, -wind.north_mps)) % 360.0
+        steady = f"{wind.speed_mps:.1f} m/s from {from_deg:03.0f} deg"
+    seed = f" (seed {wind.seed})" if wind.turbulence is not Turbulence.NONE else ""
+    gusts = len(wind.gusts)
+    return f"wind {steady}, turbulence {wind.turbulence.value}{seed}, {gusts} gust{'' if gusts == 1 else 's'}"
 
 
 def _sitl(args: argparse.Namespace) -> int:

@@ -285,7 +285,7 @@ def test_validate_prints_each_vehicles_mavlink_system_id(capsys):
 
     path = ROOT / "missions" / "strict_tree_c172p.toml"
     assert main(["validate", str(path)]) == 0
-    lines = capsys.readouterr().out.splitlines()[1:]
+    lines = [line for line in capsys.readouterr().out.splitlines() if "commanded airspeed" in line]
     mission = load_mission(path)
     shown = {line.split()[0]: int(line.split()[2]) for line in lines}
     assert shown == {v.name: mission.system_id(v.name) for v in mission.vehicles}

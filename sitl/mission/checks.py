@@ -1,15 +1,19 @@
-"""Checks across tables: the formation is a tree, no task is singular, and every flown
-vehicle's guaranteed airspeeds and steady turn rate fit its envelope."""
+"""Checks across tables: the formation is a tree, no task is singular, every flown
+vehicle's guaranteed airspeeds and steady turn rate fit its envelope in the mission's
+wind, and the gusts hit flown vehicles one at a time."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from aircraft.atmosphere import Turbulence
 from guidance.adjoint import SingularTaskError
 from guidance.controller import FormationSpec
 from guidance.formation import AirspeedBounds, Classification, airspeed_bounds, classify
 from guidance.profile import LeaderProfile
 from guidance.tree import FormationTree, tree_problems
 from sitl.mission.reader import Reader
-from sitl.mission.schema import VehicleSpec
+from sitl.mission.schema import UNICYCLE, MissionGust, VehicleSpec, WindSpec
 from sitl.mission.vehicles import VehicleTables
 
 
@@ -22,21 +26,45 @@ def build_tree(r: Reader, fleet: VehicleTables) -> FormationTree | None:
     return None if problems else FormationTree(fleet.members)
 
 
-def check_formation(r: Reader, formation: FormationSpec, fleet: VehicleTables) -> Classification | None:
+@dataclass(frozen=True)
+class WindCase:
+    """The air a formation is checked in: the steady wind's speed_mps, m/s, and whether the
+    root is a virtual leader flown over the ground (``ground_root``), which widens every
+    follower's airspeed band by the wind (:func:`guidance.formation.airspeed_bounds`)."""
+
+    speed_mps: float = 0.0
+    ground_root: bool = False
+
+    @property
+    def widens(self) -> bool:
+        """Whether the wind changes the followers' airspeeds."""
+        return self.ground_root and self.speed_mps > 0
+
+
+def check_formation(
+    r: Reader, formation: FormationSpec, fleet: VehicleTables, wind: WindCase | None = None
+) -> Classification | None:
     """The formation's classification; None when a task is singular. Reports every
-    flown vehicle whose envelope the formation leaves."""
+    flown vehicle whose envelope the formation leaves in ``wind`` (calm when None)."""
+    wind = wind or WindCase()
     try:
         classification = classify(formation.tree, formation.profile)
-        bounds = airspeed_bounds(formation.tree, formation.profile, formation.gains)
+        calm = airspeed_bounds(formation.tree, formation.profile, formation.gains)
+        bounds = airspeed_bounds(formation.tree, formation.profile, formation.gains, wind.speed_mps, wind.ground_root)
     except SingularTaskError as err:
         r.problem(fleet.key(err.follower or "", "offset_m"), f"singular task: {err}")
         return None
     root = formation.tree.root.name
+    margin_mps = formation.gains.k1_mps * formation.gains.position_saturation.norm_bound
     for spec in fleet.specs:
+        key = fleet.key(spec.name, "offset_m")
         if spec.name == root:
             _check_root(r, spec, bounds[spec.name], formation.profile)
+        elif wind.widens:
+            _check_follower_in_wind(r, spec, calm[spec.name], key, wind.speed_mps, margin_mps)
+            _check_turn(r, spec, bounds[spec.name], key)
         else:
-            _check_follower(r, spec, bounds[spec.name], fleet.key(spec.name, "offset_m"))
+            _check_follower(r, spec, bounds[spec.name], key)
     return classification
 
 
@@ -73,10 +101,75 @@ def _check_follower(r: Reader, spec: VehicleSpec, b: AirspeedBounds, key: str) -
             f"envelope {env.min_airspeed_mps:g}-{env.max_airspeed_mps:g} m/s; expected "
             f"v_min + k1 <= v_tilde <= v_max - k1 (reduce gains.k1_mps or change the offset)",
         )
-    turn_limit_rps = env.max_turn_rate_rps(b.target_max_mps)
+    _check_turn(r, spec, b, key)
+
+
+def _check_turn(r: Reader, spec: VehicleSpec, b: AirspeedBounds, key: str) -> None:
+    turn_limit_rps = spec.envelope.max_turn_rate_rps(b.target_max_mps)
     if b.turn_rate_max_rps > turn_limit_rps:
         r.problem(
             key,
             f"steady turn rate {b.turn_rate_max_rps:.3f} rad/s exceeds the {spec.aircraft} bank limit "
             f"({turn_limit_rps:.3f} rad/s at {b.target_max_mps:.1f} m/s)",
         )
+
+
+def _check_follower_in_wind(
+    r: Reader, spec: VehicleSpec, calm: AirspeedBounds, key: str, wind_mps: float, margin_mps: float
+) -> None:
+    """Behind a ground-referenced leader the air velocity is the adjoint velocity less the
+    wind, so the commanded airspeed lies in v_tilde -+ (||w|| + k1 sup||sigma||) and must be
+    positive: ||p_tilde' - w|| > k1 sup||sigma|| (docs/paper.md §3, §7). ``calm`` is the
+    follower's band in calm air; margin_mps is k1 sup||sigma||, m/s."""
+    env = spec.envelope
+    low_mps = calm.target_min_mps - wind_mps - margin_mps  # not clamped at 0: the message shows the deficit
+    high_mps = calm.target_max_mps + wind_mps + margin_mps
+    where = f"in the {wind_mps:.1f} m/s wind of [wind], behind a ground-referenced virtual leader"
+    parts = (f"(adjoint speed {calm.target_min_mps:.1f}-{calm.target_max_mps:.1f} m/s, -+ the wind, "
+             f"-+ k1 sup||sigma|| = {margin_mps:.1f} m/s)")
+    fix = 'lower the wind, change the leader\'s airspeed, reduce gains.k1_mps or set leader.frame = "air"'
+    if low_mps <= 0:
+        r.problem(key, f"{where}, the guaranteed commanded airspeed falls to {low_mps:.1f} m/s {parts}: "
+                  f"expected ||p_tilde' - w|| > k1 sup||sigma|| for a positive airspeed; {fix}")
+    elif low_mps < env.min_airspeed_mps:
+        r.problem(key, f"{where}, the guaranteed commanded airspeed reaches {low_mps:.1f} m/s, "
+                  f"{env.min_airspeed_mps - low_mps:.1f} m/s below the {spec.aircraft} envelope's "
+                  f"{env.min_airspeed_mps:g} m/s {parts}; {fix}")
+    if high_mps > env.max_airspeed_mps:
+        r.problem(key, f"{where}, the guaranteed commanded airspeed reaches {high_mps:.1f} m/s, "
+                  f"{high_mps - env.max_airspeed_mps:.1f} m/s above the {spec.aircraft} envelope's "
+                  f"{env.max_airspeed_mps:g} m/s {parts}; {fix}")
+
+
+def check_wind(r: Reader, wind: WindSpec, fleet: VehicleTables, virtual_leader: str | None) -> None:
+    """The gusts name flown vehicles and never overlap on one (JSBSim runs one discrete
+    gust at a time per aircraft), and no unicycle is given turbulence (it has no model of
+    it). ``virtual_leader``: the virtual root's name, None for a flown root."""
+    flown = [spec.name for spec in fleet.specs]
+    for k, gust in enumerate(wind.gusts):
+        for name in gust.vehicles:
+            if name in flown:
+                continue
+            why = ("is the virtual leader, flown by no aircraft" if name == virtual_leader
+                   else "is no flown vehicle")
+            r.problem(f"wind.gusts[{k}].vehicles", f"{name!r} {why} (expected some of: {', '.join(flown)})")
+    _check_gust_overlaps(r, wind.gusts, flown)
+    unicycles = [repr(spec.name) for spec in fleet.specs if spec.aircraft == UNICYCLE]
+    if wind.turbulence is not Turbulence.NONE and unicycles:
+        r.problem("wind.turbulence", f"expected 'none' with unicycles ({', '.join(unicycles)}): a unicycle has "
+                  f"no turbulence model, got {wind.turbulence.value!r} (gusts are fine)")
+
+
+def _check_gust_overlaps(r: Reader, gusts: tuple[MissionGust, ...], flown: list[str]) -> None:
+    """Each gust that overlaps in time an earlier one (in file order) on a shared vehicle."""
+    for j, later in enumerate(gusts):
+        for i, earlier in enumerate(gusts[:j]):
+            a, b = earlier.gust, later.gust
+            shared = [name for name in flown if earlier.hits(name) and later.hits(name)]
+            if shared and a.start_s < b.start_s + b.duration_s and b.start_s < a.start_s + a.duration_s:
+                r.problem(
+                    f"wind.gusts[{j}].start_s",
+                    f"overlaps wind.gusts[{i}] ({a.start_s:g}-{a.start_s + a.duration_s:g} s) on "
+                    f"{', '.join(repr(x) for x in shared)}: one discrete gust at a time per aircraft; expected "
+                    f"gusts that follow one another or hit other vehicles",
+                )

@@ -11,9 +11,9 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from guidance.controller import FormationSpec
+from guidance.controller import FormationSpec, LeaderFrame
 from guidance.formation import Classification
-from sitl.mission.checks import build_tree, check_formation
+from sitl.mission.checks import WindCase, build_tree, check_formation, check_wind
 from sitl.mission.reader import Reader
 from sitl.mission.schema import (
     TOP_KEYS,
@@ -64,18 +64,21 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     header = read_mission_table(r, data, default_name=Path(path).stem)
     rates = read_rates(r, data)
     gains = read_gains(r, data)
-    wind = read_wind(r, data)
+    wind = read_wind(r, data, header.duration_s)
     home = read_home(r, data)
     sitl = read_sitl(r, data)
     leader = read_leader(r, data)
     fleet = read_vehicles(r, data, leader)
     tree = build_tree(r, fleet) if fleet.names_ok else None  # a name fault would garble every tree message
+    if fleet.names_ok:
+        check_wind(r, wind, fleet, leader.name if leader.virtual else None)
+    ground_root = leader.virtual and leader.frame is LeaderFrame.GROUND
 
     formation: FormationSpec | None = None
     classification: Classification | None = None
     if tree is not None and leader.profile is not None and gains is not None:
         formation = FormationSpec(tree, leader.profile, gains, fleet.altitudes_m)
-        classification = check_formation(r, formation, fleet)
+        classification = check_formation(r, formation, fleet, WindCase(wind.speed_mps, ground_root))
     if r.problems or formation is None or classification is None:
         raise MissionError(path, r.problems)
     return Mission(
@@ -94,4 +97,5 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         classification=classification,
         home_point=home,
         description=header.description,
+        leader_frame=leader.frame,
     )

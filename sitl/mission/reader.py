@@ -88,6 +88,19 @@ class Reader:
             self.problem(full, f"expected a non-negative number, got {value:g}")
         return value
 
+    def integer(self, data: dict, key: str, path: str, default: int, low: int, high: int) -> int:
+        """A whole number in [low, high]; ``default`` when missing or wrong."""
+        if key not in data:
+            return default
+        value = data[key]
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.problem(join(path, key), f"expected an integer, got {type_name(value)}")
+            return default
+        if not low <= value <= high:
+            self.problem(join(path, key), f"expected an integer in [{low}, {high}], got {value}")
+            return default
+        return value
+
     def string(
         self, data: dict, key: str, path: str, default: str | None = None, choices: Sequence[str] | None = None
     ) -> str:

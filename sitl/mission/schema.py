@@ -33,7 +33,7 @@ from aircraft.atmosphere import Gust, Turbulence
 from aircraft.envelope import Envelope
 from aircraft.local_frame import DEFAULT_HOME, Home
 from guidance.controller import FormationSpec, LeaderFrame
-from guidance.formation import Classification
+from guidance.formation import AirspeedBounds, Classification, airspeed_bounds
 from guidance.se2 import Pose
 from guidance.tree import FormationTree
 from sitl.bridge.clock import Clock
@@ -187,6 +187,17 @@ class Mission:
     def wind_ne_mps(self) -> tuple[float, float]:
         """The steady wind as (north, east), m/s."""
         return self.wind.ne_mps
+
+    @property
+    def ground_root(self) -> bool:
+        """Whether the root is a virtual leader flown over the ground (frame "ground")."""
+        return self.virtual_root is not None and self.leader_frame is LeaderFrame.GROUND
+
+    def airspeed_bounds(self) -> dict[str, AirspeedBounds]:
+        """Every vehicle's guaranteed airspeeds in the mission's steady wind, m/s
+        (:func:`guidance.formation.airspeed_bounds`, docs/paper.md §4)."""
+        f = self.formation
+        return airspeed_bounds(f.tree, f.profile, f.gains, self.wind.speed_mps, self.ground_root)
 
     @property
     def home(self) -> tuple[float, float, float]:

@@ -11,7 +11,9 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
+from aircraft.atmosphere import Gust, Turbulence
 from aircraft.local_frame import DEFAULT_HOME, Home
+from guidance.controller import LeaderFrame
 from guidance.profile import LeaderProfile, Segment
 from guidance.saturation import Saturation, SaturationKind
 from guidance.se2 import Pose
@@ -20,6 +22,7 @@ from sitl.bridge.clock import Clock
 from sitl.mission.reader import Reader, type_name
 from sitl.mission.schema import (
     GAIN_KEYS,
+    GUST_KEYS,
     HOME_KEYS,
     LEADER_KEYS,
     MISSION_KEYS,
@@ -27,14 +30,23 @@ from sitl.mission.schema import (
     SEGMENT_KEYS,
     SITL_KEYS,
     WIND_KEYS,
+    Mission,
+    MissionGust,
     MissionTable,
     Rates,
     SitlSettings,
     WindSpec,
 )
 
-#: Keys only a virtual leader takes: a flown root starts where its [[vehicles]] entry says.
-VIRTUAL_START_KEYS = ("north_m", "east_m", "heading_deg", "heading_rad", "altitude_m")
+#: Keys only a virtual leader takes: a flown root starts where its [[vehicles]] entry says,
+#: and flies in the air mass.
+VIRTUAL_ONLY_KEYS = ("north_m", "east_m", "heading_deg", "heading_rad", "altitude_m", "frame")
+_FLOWN_ROOT_REASONS = {
+    "frame": "only a virtual leader takes a frame: a flown root always flies in the air mass",
+    "start": "only a virtual leader takes a start pose here; a flown root's start is in its [[vehicles]] entry",
+}
+#: Largest turbulence seed: JSBSim's ``simulation/randomseed`` is a C int.
+MAX_SEED = 2**31 - 1
 
 
 def field_default(cls: type, name: str) -> Any:
@@ -42,11 +54,15 @@ def field_default(cls: type, name: str) -> Any:
     return next(f.default for f in fields(cls) if f.name == name)
 
 
+_DEFAULT_FRAME: LeaderFrame = field_default(Mission, "leader_frame")
+
+
 @dataclass(frozen=True)
 class LeaderTable:
     """The [leader] table: the root's name and profile (None when a segment is wrong).
 
-    A virtual root also has its start pose and its altitude_m, m above home.
+    A virtual root also has its start pose, its altitude_m, m above home, and the frame
+    its segments are flown in (a flown root always flies in the air mass).
     """
 
     name: str
@@ -54,6 +70,7 @@ class LeaderTable:
     profile: LeaderProfile | None
     start: Pose | None = None
     altitude_m: float = 0.0
+    frame: LeaderFrame = _DEFAULT_FRAME
 
 
 def read_mission_table(r: Reader, data: dict, default_name: str) -> MissionTable:
@@ -116,10 +133,73 @@ def read_gains(r: Reader, data: dict) -> TrackerGains | None:
         return None  # each bad gain is already listed
 
 
-def read_wind(r: Reader, data: dict) -> WindSpec:
-    """[wind]; calm by default."""
+def read_wind(r: Reader, data: dict, duration_s: float) -> WindSpec:
+    """[wind] and its [[wind.gusts]]; calm by default. north_mps, east_mps: the steady
+    wind, the velocity of the air mass, m/s. ``duration_s`` is the mission's length, s (NaN
+    when it is wrong): a gust must start within it. Which vehicles a gust hits is checked
+    against the fleet by :func:`sitl.mission.checks.check_wind`."""
     w = r.section(data, "wind", WIND_KEYS)
-    return WindSpec(r.number(w, "north_mps", "wind", default=0.0), r.number(w, "east_mps", "wind", default=0.0))
+    default = WindSpec()
+    north_mps = r.number(w, "north_mps", "wind", default=default.north_mps)
+    east_mps = r.number(w, "east_mps", "wind", default=default.east_mps)
+    choices = [t.value for t in Turbulence]
+    text = r.string(w, "turbulence", "wind", default=default.turbulence.value, choices=choices)
+    turbulence = Turbulence(text) if text in choices else default.turbulence
+    seed = r.integer(w, "seed", "wind", default=default.seed, low=0, high=MAX_SEED)
+    return WindSpec(north_mps, east_mps, turbulence, seed, _read_gusts(r, w, duration_s))
+
+
+def _read_gusts(r: Reader, wind: dict, duration_s: float) -> tuple[MissionGust, ...]:
+    """Every [[wind.gusts]] entry; none when any is wrong (each is reported), so that a
+    gust's index stays its index in the file."""
+    raw = wind.get("gusts", [])
+    if not isinstance(raw, list) or not all(isinstance(x, dict) for x in raw):
+        r.problem("wind.gusts", "expected [[wind.gusts]] tables")
+        return ()
+    gusts = [_read_gust(r, g, f"wind.gusts[{k}]", duration_s) for k, g in enumerate(raw)]
+    read = tuple(g for g in gusts if g is not None)
+    return read if len(read) == len(gusts) else ()
+
+
+def _read_gust(r: Reader, g: dict, path: str, duration_s: float) -> MissionGust | None:
+    before = len(r.problems)
+    r.unknown(g, GUST_KEYS, path)
+    start_s = r.number(g, "start_s", path, non_negative=True)
+    length_s = r.number(g, "duration_s", path, positive=True)
+    north_mps = r.number(g, "north_mps", path)
+    east_mps = r.number(g, "east_mps", path)
+    down_mps = r.number(g, "down_mps", path, default=field_default(Gust, "down_mps"))
+    ramp_s = r.number(g, "ramp_s", path, default=field_default(Gust, "ramp_s"), positive=True)
+    if math.isfinite(start_s) and math.isfinite(duration_s) and start_s >= duration_s:
+        r.problem(f"{path}.start_s",
+                  f"expected a start before the mission ends (mission.duration_s = {duration_s:g}), got {start_s:g}")
+    if length_s > 0 and ramp_s > 0 and ramp_s > 0.5 * length_s:  # False for NaN: already reported
+        if "ramp_s" in g:
+            r.problem(f"{path}.ramp_s", f"expected at most half of duration_s ({0.5 * length_s:g}): "
+                      f"the gust rises and falls over ramp_s each, got {ramp_s:g}")
+        else:
+            r.problem(f"{path}.duration_s", f"expected at least twice ramp_s (default {ramp_s:g} s): "
+                      f"the gust rises and falls over ramp_s each, got {length_s:g}")
+    vehicles = _read_gust_vehicles(r, g, path)
+    if len(r.problems) > before:
+        return None
+    return MissionGust(Gust(start_s, length_s, north_mps, east_mps, down_mps, ramp_s), vehicles)
+
+
+def _read_gust_vehicles(r: Reader, g: dict, path: str) -> tuple[str, ...]:
+    """The names a gust hits, as written (checked against the fleet later); () for all."""
+    if "vehicles" not in g:
+        return ()
+    raw = g["vehicles"]
+    key = f"{path}.vehicles"
+    if not isinstance(raw, list) or not raw or not all(isinstance(x, str) and x for x in raw):
+        r.problem(key, f"expected an array of one or more vehicle names (leave the key out for every flown "
+                  f"vehicle), got {raw!r}")
+        return ()
+    repeated = sorted({x for x in raw if raw.count(x) > 1})
+    if repeated:
+        r.problem(key, f"expected each name once, got {', '.join(repr(x) for x in repeated)} more than once")
+    return tuple(raw)
 
 
 def read_home(r: Reader, data: dict) -> Home:
@@ -166,17 +246,19 @@ def read_leader(r: Reader, data: dict) -> LeaderTable:
     virtual = r.boolean(t, "virtual", "leader", default=False)
     profile = read_profile(r, t)
     if not virtual:
-        for key in VIRTUAL_START_KEYS:
+        for key in VIRTUAL_ONLY_KEYS:
             if key in t:
-                r.problem(f"leader.{key}", "only a virtual leader takes a start pose here; "
-                          "a flown root's start is in its [[vehicles]] entry")
+                r.problem(f"leader.{key}", _FLOWN_ROOT_REASONS.get(key, _FLOWN_ROOT_REASONS["start"]))
         return LeaderTable(name, virtual, profile)
     start = Pose(
         r.angle(t, "heading", "leader", default=0.0),
         r.number(t, "north_m", "leader", default=0.0),
         r.number(t, "east_m", "leader", default=0.0),
     )
-    return LeaderTable(name, virtual, profile, start, r.number(t, "altitude_m", "leader", default=0.0))
+    choices = [f.value for f in LeaderFrame]
+    text = r.string(t, "frame", "leader", default=_DEFAULT_FRAME.value, choices=choices)
+    frame = LeaderFrame(text) if text in choices else _DEFAULT_FRAME
+    return LeaderTable(name, virtual, profile, start, r.number(t, "altitude_m", "leader", default=0.0), frame)
 
 
 def read_profile(r: Reader, leader: dict) -> LeaderProfile | None:
