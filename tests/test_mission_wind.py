@@ -151,6 +151,12 @@ def test_a_wrong_seed(seed, why):
     assert only(wind(seed=seed)) == ("wind.seed", why)
 
 
+def test_a_wrong_steady_wind_is_reported_not_raised():
+    # the validator needs the wind's speed: a wrong component must not reach it as NaN
+    assert only(wind(north_mps="x")) == ("wind.north_mps", "expected a number, got a string")
+    assert only(wind(east_mps=math.inf)) == ("wind.east_mps", "expected a finite number, got inf")
+
+
 def test_an_unknown_wind_key():
     key, why = only(wind(speed_mps=3.0))
     assert key == "wind.speed_mps" and why.startswith("unknown key (expected one of: east_mps, gusts, north_mps")

@@ -8,6 +8,7 @@ The schema's names stay importable from here.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 
@@ -73,12 +74,13 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     if fleet.names_ok:
         check_wind(r, wind, fleet, leader.name if leader.virtual else None)
     ground_root = leader.virtual and leader.frame is LeaderFrame.GROUND
+    wind_mps = wind.speed_mps if math.isfinite(wind.speed_mps) else 0.0  # a wrong wind is already reported
 
     formation: FormationSpec | None = None
     classification: Classification | None = None
     if tree is not None and leader.profile is not None and gains is not None:
         formation = FormationSpec(tree, leader.profile, gains, fleet.altitudes_m)
-        classification = check_formation(r, formation, fleet, WindCase(wind.speed_mps, ground_root))
+        classification = check_formation(r, formation, fleet, WindCase(wind_mps, ground_root))
     if r.problems or formation is None or classification is None:
         raise MissionError(path, r.problems)
     return Mission(
