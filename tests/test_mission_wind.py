@@ -70,8 +70,6 @@ def gust(**keys) -> dict:
     return {"start_s": 10.0, "duration_s": 6.0, "north_mps": 3.0, "east_mps": -4.0, **keys}
 
 
-# --- [wind]: good values ---------------------------------------------------------------
-
 
 def test_calm_by_default_with_the_windspec_defaults():
     mission = parse()
@@ -130,8 +128,6 @@ def test_unicycles_take_gusts_but_no_turbulence():
          "(gusts are fine)"),
     )
 
-
-# --- [wind]: mistakes ------------------------------------------------------------------
 
 
 def test_a_wrong_turbulence_level_names_the_choices():
@@ -243,8 +239,6 @@ def test_a_gust_inside_another_is_an_overlap_too():
     assert key == "wind.gusts[1].start_s" and why.startswith("overlaps wind.gusts[0] (10-30 s) on 'w1', 'w2'")
 
 
-# --- [leader] frame --------------------------------------------------------------------
-
 
 @pytest.mark.parametrize("frame", [f.value for f in LeaderFrame])
 def test_a_virtual_leaders_frame(frame):
@@ -280,8 +274,6 @@ def test_a_flown_root_takes_no_frame():
     del flown["leader"]["frame"]
     assert not parse(None, flown).ground_root
 
-
-# --- the validator in the wind ---------------------------------------------------------
 
 C172P = envelope_for("c172p")
 WHERE = "in the {:.1f} m/s wind of [wind], behind a ground-referenced virtual leader"
@@ -374,8 +366,6 @@ def test_shipped_missions_are_calm_and_keep_their_bounds(path):
     calm = airspeed_bounds(mission.tree, mission.formation.profile, mission.formation.gains)
     assert mission.wind == WindSpec() and mission.airspeed_bounds() == calm
 
-
-# --- formation validate ----------------------------------------------------------------
 
 
 def test_validate_prints_the_wind_and_the_leaders_frame(tmp_path, capsys):
