@@ -288,7 +288,7 @@ def parts(adjoint_mps: float) -> str:
 def test_a_wind_that_takes_the_followers_below_the_envelope_is_refused():
     # 7.2 N, 9.6 E: 12 m/s. Behind a ground leader the air velocity is the adjoint velocity
     # less the wind, so the commanded airspeed reaches v_tilde - ||w|| - k1 sup||sigma||
-    # (docs/paper.md §4, §7; guidance.formation.airspeed_bounds): 45 - 12 - 5 = 28 m/s,
+    # (docs/paper.md §4, §8; guidance.formation.airspeed_bounds): 45 - 12 - 5 = 28 m/s,
     # 2 m/s below the c172p's 30 m/s floor (aircraft/envelopes.toml).
     wind_mps = math.hypot(7.2, 9.6)
     low_mps = V0_MPS - wind_mps - K1_MPS
@@ -330,7 +330,7 @@ def test_a_wind_the_envelope_holds_is_accepted_with_the_widened_bounds():
 
 def test_the_airspeed_must_stay_positive_behind_a_ground_leader():
     # unicycles have no envelope floor: the positive-airspeed condition
-    # ||p_tilde' - w|| > k1 sup||sigma|| (docs/paper.md §7) refuses 10 - 6 - 5 = -1 m/s
+    # ||p_tilde' - w|| > k1 sup||sigma|| (docs/paper.md §8) refuses 10 - 6 - 5 = -1 m/s
     # and 11 - 6 - 5 = 0 m/s (not above 0); 12 - 6 - 5 = 1 m/s flies.
     def mutate(v0_mps):
         def apply(d):

@@ -119,7 +119,7 @@ def _check_follower_in_wind(
 ) -> None:
     """Behind a ground-referenced leader the air velocity is the adjoint velocity less the
     wind, so the commanded airspeed lies in v_tilde -+ (||w|| + k1 sup||sigma||) and must be
-    positive: ||p_tilde' - w|| > k1 sup||sigma|| (docs/paper.md §3, §7). ``calm`` is the
+    positive: ||p_tilde' - w|| > k1 sup||sigma|| (docs/paper.md §3, §8). ``calm`` is the
     follower's band in calm air; margin_mps is k1 sup||sigma||, m/s."""
     env = spec.envelope
     low_mps = calm.target_min_mps - wind_mps - margin_mps  # not clamped at 0: the message shows the deficit
