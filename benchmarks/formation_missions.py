@@ -1,14 +1,17 @@
-"""Steady-state formation error of every shipped JSBSim mission, in calm air and in a
-5 m/s steady wind, and the largest tree that still runs at >= 10x real time.
+"""Formation error of every shipped JSBSim mission in calm air, in an 8 m/s steady wind and
+in moderate turbulence, one gust on one wingman, and the largest tree that still runs at
+>= 10x real time.
 
 Each mission flies through `formation run`'s code path (bridge and guidance as two
-processes, lockstep). The error of a follower is summary.json's
-formation_error_final_m (RMS distance to its adjoint orbit over the last 20 % of the
-run); the table gives the largest over the followers. Wind blows from the west (toward
-east) at 5 m/s. Trees are four-to-eight chained columns behind a leader circling at
-45 m/s, 0.05 rad/s, flown for --tree-seconds each.
+processes, lockstep), its own [wind] table replaced by each case: calm; 8 m/s from the
+west (toward east); moderate MIL-F-8785C turbulence with seed 7. The error of a follower
+is its distance to its adjoint orbit (summary.json): ``final`` is
+formation_error_final_m (RMS over the last 20 % of the run), ``rms``, ``p95`` and ``max``
+are over the settled part; each figure is the largest over the followers. The gust is
+missions/gust_wingman_c172p.toml as shipped. Trees are four-to-eight chained columns
+behind a leader circling at 45 m/s, 0.05 rad/s, flown for --tree-seconds each.
 
-    python benchmarks/formation_missions.py [--tree-seconds 120] [--skip-missions]
+    python benchmarks/formation_missions.py [--tree-seconds 120] [--skip-missions] [--only NAME ...]
 
 Prints one JSON object.
 """
@@ -18,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -30,16 +34,22 @@ from sitl.runs.orchestrate import run_mission  # noqa: E402
 
 MISSIONS = [
     "circle_c172p", "strict_tree_c172p", "weak_star_c172p", "weak_tree_c172p", "parallel_c172p",
-    "straight_line_c172p", "counterexample_c172p", "large_tree_c172p", "j3cub_circle",
+    "straight_line_c172p", "counterexample_c172p", "large_tree_c172p", "j3cub_circle", "ground_circle_wind_c172p",
 ]
-WIND_EAST_MPS = 5.0
+CASES = {
+    "calm": "",
+    "wind8": "\n[wind]\nnorth_mps = 0.0\neast_mps = 8.0\n",
+    "turbulence": '\n[wind]\nturbulence = "moderate"\nseed = 7\n',
+}
+GUST_MISSION = "gust_wingman_c172p"
+_WIND_TABLE = re.compile(r"^\[wind\]\n(?:(?!\[)[^\n]*\n)*", re.MULTILINE)
 
 
-def with_wind(text: str, east_mps: float) -> str:
-    """The mission text with a steady wind toward east (the shipped missions set none)."""
-    if "\n[wind]" in text:
-        raise ValueError("mission already sets a wind")
-    return text + f"\n[wind]\nnorth_mps = 0.0\neast_mps = {east_mps}\n"
+def in_case(text: str, case: str) -> str:
+    """The mission text with its own [wind] table (if any) replaced by ``case``'s."""
+    if "[[wind." in text:
+        raise ValueError("a mission with gusts is flown as shipped")
+    return _WIND_TABLE.sub("", text) + CASES[case]
 
 
 def fly(text: str, folder: Path) -> dict:
@@ -50,8 +60,33 @@ def fly(text: str, folder: Path) -> dict:
     return run_mission(mission, folder / "run", rerun=False).summary
 
 
-def worst_error(summary: dict) -> float:
-    return max(v["formation_error_final_m"] for v in summary["vehicles"] if v["parent"] is not None)
+def worst_error(summary: dict, figure: str = "final") -> float:
+    """The largest ``formation_error_<figure>_m`` over the followers, m."""
+    return max(v[f"formation_error_{figure}_m"] for v in summary["vehicles"] if v["parent"] is not None)
+
+
+def stall_margin_mps(summary: dict) -> float:
+    """The smallest true airspeed above the 1-g stall speed of any aircraft, m/s."""
+    return min(v["min_airspeed_mps"] - v["stall_airspeed_mps"] for v in summary["vehicles"])
+
+
+def case_row(summary: dict) -> dict:
+    return {
+        "final_m": round(worst_error(summary), 3),
+        "rms_m": round(worst_error(summary, "rms"), 3),
+        "p95_m": round(worst_error(summary, "p95"), 3),
+        "max_m": round(worst_error(summary, "max"), 3),
+        "converged": summary["checks"]["converged"],
+        "stall_margin_mps": round(stall_margin_mps(summary), 2),
+        "real_time_factor": round(summary["real_time_factor"], 1),
+    }
+
+
+def gust_row(summary: dict, mission_text: str) -> dict:
+    """Per follower of the gust mission: its settled statistics and convergence time."""
+    return {v["name"]: {"rms_m": round(v["formation_error_rms_m"], 3), "max_m": round(v["formation_error_max_m"], 3),
+                        "final_m": round(v["formation_error_final_m"], 3)}
+            for v in summary["vehicles"] if v["parent"] is not None}
 
 
 def tree_text(n_vehicles: int, seconds: float) -> str:
@@ -109,26 +144,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tree-seconds", type=float, default=120.0)
     parser.add_argument("--skip-missions", action="store_true")
+    parser.add_argument("--skip-trees", action="store_true")
+    parser.add_argument("--only", nargs="*", default=None, help="fly only these missions")
     args = parser.parse_args()
     result: dict = {"missions": {}, "trees": {}}
     with tempfile.TemporaryDirectory() as tmp:
         tmp_path = Path(tmp)
         if not args.skip_missions:
-            for name in MISSIONS:
+            for name in args.only or MISSIONS:
                 text = (ROOT / "missions" / f"{name}.toml").read_text()
-                calm = fly(text, tmp_path / f"{name}_calm")
-                windy = fly(with_wind(text, WIND_EAST_MPS), tmp_path / f"{name}_wind")
-                result["missions"][name] = {
-                    "formation_type": calm["formation_type"],
-                    "error_calm_m": round(worst_error(calm), 2),
-                    "error_wind5_m": round(worst_error(windy), 2),
-                    "converged_calm": calm["checks"]["converged"],
-                    "converged_wind5": windy["checks"]["converged"],
-                    "real_time_factor": round(calm["real_time_factor"], 1),
-                }
-                print(name, result["missions"][name], file=sys.stderr)
+                row: dict = {}
+                for case in CASES:
+                    summary = fly(in_case(text, case), tmp_path / f"{name}_{case}")
+                    row.setdefault("formation_type", summary["formation_type"])
+                    row[case] = case_row(summary)
+                result["missions"][name] = row
+                print(name, row, file=sys.stderr)
+            gust_text = (ROOT / "missions" / f"{GUST_MISSION}.toml").read_text()
+            result["gust"] = gust_row(fly(gust_text, tmp_path / GUST_MISSION), gust_text)
+            print(GUST_MISSION, result["gust"], file=sys.stderr)
         largest = None
-        for n in (21, 41, 61, 81, 101, 121):
+        for n in () if args.skip_trees else (21, 41, 61, 81, 101, 121):
             summary = fly(tree_text(n, args.tree_seconds), tmp_path / f"tree_{n}")
             rtf = summary["real_time_factor"]
             result["trees"][str(n)] = {"real_time_factor": round(rtf, 1), "ok": summary["ok"],
