@@ -71,3 +71,46 @@ class Gust:
     def peak_mps(self) -> float:
         """The gust's peak speed, m/s."""
         return math.sqrt(self.north_mps**2 + self.east_mps**2 + self.down_mps**2)
+
+    @property
+    def end_s(self) -> float:
+        """Simulation time the gust has died away, s."""
+        return self.start_s + self.duration_s
+
+    @property
+    def hold_s(self) -> float:
+        """Time at full strength between the ramps, s."""
+        return self.duration_s - 2.0 * self.ramp_s
+
+    def factor(self, time_s: float) -> float:
+        """Fraction of the peak blowing at ``time_s``, in [0, 1]: (1 - cos(pi t / ramp)) / 2
+        on the rise, 1 on the hold, the mirror image on the fall, 0 outside (JSBSim's
+        ``FGWinds::CosineGustProfile``)."""
+        elapsed_s = time_s - self.start_s
+        if not 0.0 <= elapsed_s <= self.duration_s:
+            return 0.0
+        edge_s = min(elapsed_s, self.duration_s - elapsed_s)  # the fall mirrors the rise
+        if edge_s >= self.ramp_s:
+            return 1.0
+        return 0.5 * (1.0 - math.cos(math.pi * edge_s / self.ramp_s))
+
+    def factor_integral_s(self, time_s: float) -> float:
+        """The integral of :meth:`factor` from the gust's start to ``time_s``, s: times the
+        peak velocity, the distance the gust has carried the air mass."""
+        elapsed_s = min(max(time_s - self.start_s, 0.0), self.duration_s)
+        ramp_s = self.ramp_s
+
+        def rise(t_s: float) -> float:  # the integral of (1 - cos(pi t / ramp)) / 2 over [0, t]
+            return 0.5 * t_s - 0.5 * ramp_s / math.pi * math.sin(math.pi * t_s / ramp_s)
+
+        if elapsed_s <= ramp_s:
+            return rise(elapsed_s)
+        fall_start_s = ramp_s + self.hold_s
+        if elapsed_s <= fall_start_s:
+            return 0.5 * ramp_s + (elapsed_s - ramp_s)
+        # Over the fall, the whole rise less what remains of the mirrored ramp.
+        return 0.5 * ramp_s + self.hold_s + 0.5 * ramp_s - rise(self.duration_s - elapsed_s)
+
+    def overlaps(self, other: Gust, gap_s: float = 0.0) -> bool:
+        """Whether the two gusts blow at once, or come within ``gap_s`` seconds of it."""
+        return self.start_s < other.end_s + gap_s and other.start_s < self.end_s + gap_s

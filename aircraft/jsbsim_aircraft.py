@@ -21,20 +21,35 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from aircraft.autopilot_tuning import AutopilotTuning, tuning_for
+from aircraft.atmosphere import Gust, Turbulence
+from aircraft.autopilot_tuning import tuning_for
 from aircraft.envelope import Envelope, coordinated_turn_rate_rps, envelope_for
-from aircraft.jsbsim_loader import new_fdm, trim_quietly
+from aircraft.jsbsim_loader import (
+    FT_M,
+    configure_autopilot,
+    engage_autopilot,
+    new_fdm,
+    start_cosine_gust,
+    trim_quietly,
+    write_turbulence,
+)
 from aircraft.local_frame import DEFAULT_HOME, LocalFrame
 from aircraft.trim_sweep import mixture_for
-from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState, clamp_request, steps_for
+from aircraft.vehicle import (
+    FlownCommand,
+    VehicleCommand,
+    VehicleState,
+    check_new_gust,
+    check_turbulence_seed,
+    clamp_request,
+    steps_for,
+)
 from guidance.se2 import wrap_angle
 
 if TYPE_CHECKING:
     from jsbsim import FGFDMExec, FGPropertyNode
 
-FT_M = 0.3048  # metres per foot
 MIN_TRIM_HEIGHT_M = 20.0  # JSBSim's trim fails (or crashes) with the wheels near the ground
-MAX_AUTOPILOT_BANK_RAD = math.radians(60.0)  # whatever the envelope allows (load factor 2)
 ENGAGE_WARMUP_STEPS = 4  # steps between two runs of the slowest channel that must be current
 
 
@@ -57,8 +72,14 @@ _STATE_PROPERTIES = (
     "aero/alpha-rad",
     "ap/air-north-fps",
     "ap/air-east-fps",
-    "atmosphere/wind-north-fps",
-    "atmosphere/wind-east-fps",
+    # Total wind = steady + cosine gust + turbulence (FGWinds::Run); the state's wind is
+    # the total less the turbulence.
+    "atmosphere/total-wind-north-fps",
+    "atmosphere/total-wind-east-fps",
+    "atmosphere/total-wind-down-fps",
+    "atmosphere/turb-north-fps",
+    "atmosphere/turb-east-fps",
+    "atmosphere/turb-down-fps",
 )
 # Written by every command: true airspeed (ft/s), track rate (rad/s), altitude above sea
 # level (ft), lateral mode (0 track rate, 1 bank hold), bank angle (rad).
@@ -130,6 +151,8 @@ class JSBSimAircraft:
         north_row, east_row, _, offset = self._frame.ecef_to_ned_affine(FT_M)
         self._ecef_ft_to_ne = (north_row, east_row, offset)
         self._steps = 0
+        self._gusts: list[Gust] = []  # scheduled and not over, by start time
+        self._pending: list[tuple[int, Gust]] = []  # (start step, gust) not yet started
         fdm = new_fdm(model, self._dt_s)
         self._fdm: FGFDMExec | None = fdm
         # Property nodes, looked up once: a node read or write costs a fraction of a
@@ -145,13 +168,13 @@ class JSBSimAircraft:
         except BaseException:
             self._fdm = None
             raise
-        self._configure_autopilot(self._tuning)
+        configure_autopilot(fdm, self._tuning, self.envelope)
         self._sigma_getter: Callable[[], float] | None = _property_node(fdm, "atmosphere/sigma").get_double_value
         self._floor_eas_mps = self._tuning.floor_stall_margin * self._tuning.stall_equivalent_airspeed_mps
         self._flown = FlownCommand(airspeed_mps, 0.0, altitude_m)
         self._flown = self._clamp(VehicleCommand(airspeed_mps, 0.0, altitude_m), self._flown)
         self._write_command(self._flown)
-        self._engage()
+        engage_autopilot(fdm, ENGAGE_WARMUP_STEPS)
         self._state = self._read_state()
 
     # -- set-up ---------------------------------------------------------------------
@@ -163,7 +186,7 @@ class JSBSimAircraft:
         if airspeed_mps <= 0:
             raise TrimError(f"cannot trim {what}: airspeed must be positive")
         fdm = self._open_fdm()
-        # Start the warm-up steps (see _engage) that far behind, so time 0 finds the
+        # Start the warm-up steps (see engage_autopilot) that far behind, so time 0 finds the
         # aircraft where it was asked to be.
         warmup_m = airspeed_mps * ENGAGE_WARMUP_STEPS * self._dt_s
         north_m -= warmup_m * math.cos(heading_rad)
@@ -191,72 +214,6 @@ class JSBSimAircraft:
             detail = "; ".join(messages) if messages else "no trim solution"
             raise TrimError(f"cannot trim {what}: {detail}")
 
-    def _configure_autopilot(self, tuning: AutopilotTuning) -> None:
-        fdm = self._open_fdm()
-        env = self.envelope
-        max_bank_rad = env.max_bank_rad if env.max_bank_rad is not None else math.radians(60.0)
-        max_climb_mps = env.max_climb_rate_mps if env.max_climb_rate_mps is not None else 10.0
-        fdm["ap/limit/max-bank-rad"] = min(max_bank_rad + tuning.bank_margin_rad, MAX_AUTOPILOT_BANK_RAD)
-        fdm["ap/limit/max-climb-fps"] = min(max_climb_mps, tuning.max_vertical_speed_mps) / FT_M
-        fdm["ap/limit/ground-floor-ft"] = tuning.ground_floor_m / FT_M
-        fdm["ap/gain/ground-descent-kp"] = tuning.ground_descent_gain
-        stall_eas_fps = tuning.stall_equivalent_airspeed_mps / FT_M
-        fdm["ap/limit/bank-reference-fps"] = tuning.bank_stall_margin * stall_eas_fps
-        fdm["ap/limit/floor-eas-fps"] = tuning.floor_stall_margin * stall_eas_fps
-        fdm["ap/limit/low-speed-eas-fps"] = tuning.protect_stall_margin * stall_eas_fps
-        fdm["ap/limit/high-speed-fps"] = (env.max_airspeed_mps + tuning.high_speed_margin_mps) / FT_M
-        fdm["ap/limit/alpha-protect-rad"] = tuning.alpha_protect_rad
-        fdm["ap/limit/alpha-bank-span-rad"] = tuning.alpha_bank_span_rad
-        fdm["ap/limit/gamma-full-bank-rad"] = tuning.gamma_full_bank_rad
-        fdm["ap/limit/gamma-zero-bank-rad"] = tuning.gamma_zero_bank_rad
-        fdm["ap/limit/sink-full-bank-fps"] = tuning.sink_full_bank_mps / FT_M
-        fdm["ap/limit/sink-zero-bank-fps"] = tuning.sink_zero_bank_mps / FT_M
-        fdm["ap/limit/max-pitch-rad"] = tuning.max_pitch_rad
-        fdm["ap/limit/min-pitch-rad"] = tuning.min_pitch_rad
-        fdm["ap/limit/roll-rate-band-rps"] = tuning.roll_rate_band_rps
-        fdm["ap/limit/speed-rate-band-fps2"] = tuning.speed_rate_band_mps2 / FT_M
-        fdm["ap/limit/climb-band-fps"] = tuning.climb_band_mps / FT_M
-        fdm["ap/limit/pitch-band-rad"] = tuning.pitch_band_rad
-        # Gains per metre become gains per foot.
-        fdm["ap/gain/track-kp"] = tuning.track_kp
-        fdm["ap/gain/track-ki"] = tuning.track_ki
-        fdm["ap/gain/roll-kp"] = tuning.roll_kp
-        fdm["ap/gain/roll-ki"] = tuning.roll_ki
-        fdm["ap/gain/roll-kd"] = tuning.roll_kd
-        fdm["ap/gain/beta-kp"] = tuning.beta_kp
-        fdm["ap/gain/beta-ki"] = tuning.beta_ki
-        fdm["ap/gain/yaw-rate-kp"] = tuning.yaw_rate_kp
-        fdm["ap/gain/speed-kp"] = tuning.speed_kp * FT_M
-        fdm["ap/gain/speed-ki"] = tuning.speed_ki * FT_M
-        fdm["ap/gain/climb-throttle"] = tuning.climb_throttle * FT_M
-        fdm["ap/gain/accel-throttle"] = tuning.accel_throttle * FT_M
-        fdm["ap/limit/max-accel-fps2"] = tuning.max_accel_mps2 / FT_M
-        fdm["ap/gain/altitude-kp"] = tuning.altitude_kp
-        fdm["ap/gain/climb-kp"] = tuning.climb_kp * FT_M
-        fdm["ap/gain/climb-ki"] = tuning.climb_ki * FT_M
-        fdm["ap/gain/pitch-kp"] = tuning.pitch_kp
-        fdm["ap/gain/pitch-ki"] = tuning.pitch_ki
-        fdm["ap/gain/pitch-kd"] = tuning.pitch_kd
-        fdm["ap/gain/speed-protect-kp"] = tuning.speed_protect_gain
-
-    def _engage(self) -> None:
-        fdm = self._open_fdm()
-        # A few steps with the trimmed controls warm the rate estimates and evaluate the
-        # slower channels (feed-forward tables, limits); simulation time starts after.
-        for _ in range(ENGAGE_WARMUP_STEPS):
-            fdm.run()
-        # Preset the integrators with the trim's residual over the feed-forward, so the
-        # loops take over without a jump, and hand the elevator trim to the autopilot.
-        elevator_norm = fdm["fcs/elevator-cmd-norm"] + fdm["fcs/pitch-trim-cmd-norm"]
-        pitch_ff_rad = fdm["ap/ff/alpha-rad"] * math.cos(fdm["attitude/phi-rad"])
-        fdm["ap/elevator-correction-norm/initial-integrator-value"] = elevator_norm - fdm["ap/ff/elevator-norm"]
-        fdm["ap/pitch-correction-rad/initial-integrator-value"] = fdm["attitude/theta-rad"] - pitch_ff_rad
-        fdm["ap/throttle-correction-norm/initial-integrator-value"] = (
-            fdm["fcs/throttle-cmd-norm"] - fdm["ap/ff/throttle-norm"]
-        )
-        fdm["fcs/pitch-trim-cmd-norm"] = 0.0
-        fdm["ap/engaged"] = 1.0
-
     # -- Vehicle interface ----------------------------------------------------------
 
     @property
@@ -277,13 +234,22 @@ class JSBSimAircraft:
         return self._flown
 
     def advance(self, duration_s: float) -> VehicleState:
-        """Fly ``duration_s`` seconds, rounded to whole physics steps; returns the new state."""
+        """Fly ``duration_s`` seconds, rounded to whole physics steps; returns the new state.
+
+        The steps split where a scheduled gust starts, so it starts on its step."""
         fdm = self._open_fdm()
-        steps = steps_for(duration_s, self._dt_s)
+        target = self._steps + steps_for(duration_s, self._dt_s)
         run = fdm.run
-        for _ in range(steps):
+        pending = self._pending
+        while pending and pending[0][0] <= target:
+            start_step, gust = pending.pop(0)
+            for _ in range(start_step - self._steps):
+                run()
+            self._steps = max(self._steps, start_step)
+            start_cosine_gust(fdm, gust)
+        for _ in range(target - self._steps):
             run()
-        self._steps += steps
+        self._steps = target
         self._state = self._read_state()
         return self._state
 
@@ -294,6 +260,31 @@ class JSBSimAircraft:
             raise ValueError(f"wind must be finite, got ({north_mps!r}, {east_mps!r})")
         fdm["atmosphere/wind-north-fps"] = north_mps / FT_M
         fdm["atmosphere/wind-east-fps"] = east_mps / FT_M
+
+    def set_turbulence(self, level: Turbulence, seed: int) -> None:
+        """Fly in JSBSim's MIL-F-8785C Dryden turbulence of ``level`` (NONE switches it off).
+
+        ``seed`` restarts its own random stream (``atmosphere/randomseed``): the same seed,
+        the same turbulence bit for bit. The intensity follows the altitude above sea level
+        (docs/aircraft.md, "Turbulence and gusts")."""
+        write_turbulence(self._open_fdm(), Turbulence(level), check_turbulence_seed(seed))
+
+    def schedule_gust(self, gust: Gust) -> None:
+        """Blow the 1-cosine ``gust`` (JSBSim's ``atmosphere/cosine-gust``) from its start time.
+
+        Its axes are home NED, written as the aircraft's local NED unrotated, as
+        :meth:`set_wind` does: they differ by the meridians' convergence, under 2 mrad
+        within 10 km of home. JSBSim runs one cosine gust at a time, so gusts on one
+        aircraft must be two physics steps apart (ValueError otherwise)."""
+        self._open_fdm()
+        time_s = self._steps * self._dt_s
+        self._gusts = [g for g in self._gusts if g.end_s + 2.0 * self._dt_s > time_s]
+        check_new_gust(gust, self._gusts, time_s, 2.0 * self._dt_s)
+        if gust.peak_mps == 0.0:
+            return  # nothing blows (and JSBSim cannot normalise its direction)
+        self._gusts.append(gust)
+        self._pending.append((max(self._steps, round(gust.start_s / self._dt_s)), gust))
+        self._pending.sort(key=lambda item: item[0])
 
     def close(self) -> None:
         """Release the JSBSim instance; the vehicle cannot fly afterwards."""
@@ -372,8 +363,8 @@ class JSBSimAircraft:
 
     def _read_state(self) -> VehicleState:
         (x_ft, y_ft, z_ft, vx_fps, vy_fps, vz_fps, lat_rad, lon_rad, psi_rad, h_sl_ft,
-         vtrue_fps, track_rate_rps, h_dot_fps, phi_rad, alpha_rad, air_n_fps, air_e_fps, wind_n_fps,
-         wind_e_fps) = [get() for get in self._state_getters]
+         vtrue_fps, track_rate_rps, h_dot_fps, phi_rad, alpha_rad, air_n_fps, air_e_fps, total_n_fps,
+         total_e_fps, total_d_fps, turb_n_fps, turb_e_fps, turb_d_fps) = [get() for get in self._state_getters]
         # ECEF feet to home NED metres (rotation rows pre-scaled by FT_M, see __init__).
         (n0, n1, n2), (e0, e1, e2), offset = self._ecef_ft_to_ne
         north_m = n0 * x_ft + n1 * y_ft + n2 * z_ft - offset[0]
@@ -399,7 +390,10 @@ class JSBSimAircraft:
             alpha_rad,  # angle_of_attack_rad
             # JSBSim's north is the aircraft's; the wind is taken as given in home axes (set_wind)
             wrap_angle(self._frame.heading_from_local(lat_rad, lon_rad, math.atan2(air_e_fps, air_n_fps))),  # track_rad
-            wind_n_fps * FT_M,  # wind_north_mps
-            wind_e_fps * FT_M,  # wind_east_mps
+            (total_n_fps - turb_n_fps) * FT_M,  # wind_north_mps
+            (total_e_fps - turb_e_fps) * FT_M,  # wind_east_mps
             self._flown,
+            turb_n_fps * FT_M,  # turbulence_north_mps
+            turb_e_fps * FT_M,  # turbulence_east_mps
+            (total_d_fps - turb_d_fps) * FT_M,  # wind_down_mps
         )

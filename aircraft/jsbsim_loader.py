@@ -1,4 +1,6 @@
-"""Quiet, file-clean creation of JSBSim models, with the formation autopilot attached.
+"""Quiet, file-clean creation of JSBSim models, with the formation autopilot attached;
+and the property writes that configure and engage that autopilot and set the air
+(turbulence, cosine gusts).
 
 JSBSim's bundled aircraft files belong to the installed ``jsbsim`` package and are never
 changed or copied into this repository. To attach the autopilot systems
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import atexit
 import functools
+import math
 import os
 import shutil
 import tempfile
@@ -31,6 +34,16 @@ os.environ["JSBSIM_DEBUG"] = "0"
 
 import jsbsim  # after the variable above is set
 
+from aircraft.atmosphere import Gust, Turbulence
+from aircraft.autopilot_tuning import AutopilotTuning
+from aircraft.envelope import Envelope
+
+FT_M = 0.3048  # metres per foot
+MAX_AUTOPILOT_BANK_RAD = math.radians(60.0)  # whatever the envelope allows (load factor 2)
+KT_FPS = 1852.0 / 3600.0 / FT_M  # feet per second in a knot
+MILSPEC_TURBULENCE = 3  # atmosphere/turb-type: MIL-F-8785C / MIL-HDBK-1797 Dryden (FGWinds' ttMilspec)
+NO_TURBULENCE = 0  # ttNone
+LOCAL_GUST_FRAME = 3  # atmosphere/cosine-gust/frame: local NED (FGWinds' gfLocal)
 AUTOPILOT_SYSTEM = "formation_autopilot"
 
 _lock = threading.Lock()
@@ -175,3 +188,98 @@ def trim_quietly(fdm: jsbsim.FGFDMExec, mode: int = 1) -> tuple[bool, list[str]]
     finally:
         jsbsim.set_logger(previous)
     return ok, collector.records
+
+
+def configure_autopilot(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, env: Envelope) -> None:
+    """Write ``tuning``'s gains and ``env``'s limits into the autopilot's ``ap/`` properties
+    (feet and ft/s where JSBSim wants them; docs/aircraft.md)."""
+    max_bank_rad = env.max_bank_rad if env.max_bank_rad is not None else math.radians(60.0)
+    max_climb_mps = env.max_climb_rate_mps if env.max_climb_rate_mps is not None else 10.0
+    fdm["ap/limit/max-bank-rad"] = min(max_bank_rad + tuning.bank_margin_rad, MAX_AUTOPILOT_BANK_RAD)
+    fdm["ap/limit/max-climb-fps"] = min(max_climb_mps, tuning.max_vertical_speed_mps) / FT_M
+    fdm["ap/limit/ground-floor-ft"] = tuning.ground_floor_m / FT_M
+    fdm["ap/gain/ground-descent-kp"] = tuning.ground_descent_gain
+    stall_eas_fps = tuning.stall_equivalent_airspeed_mps / FT_M
+    fdm["ap/limit/bank-reference-fps"] = tuning.bank_stall_margin * stall_eas_fps
+    fdm["ap/limit/floor-eas-fps"] = tuning.floor_stall_margin * stall_eas_fps
+    fdm["ap/limit/low-speed-eas-fps"] = tuning.protect_stall_margin * stall_eas_fps
+    fdm["ap/limit/high-speed-fps"] = (env.max_airspeed_mps + tuning.high_speed_margin_mps) / FT_M
+    fdm["ap/limit/alpha-protect-rad"] = tuning.alpha_protect_rad
+    fdm["ap/limit/alpha-bank-span-rad"] = tuning.alpha_bank_span_rad
+    fdm["ap/limit/gamma-full-bank-rad"] = tuning.gamma_full_bank_rad
+    fdm["ap/limit/gamma-zero-bank-rad"] = tuning.gamma_zero_bank_rad
+    fdm["ap/limit/sink-full-bank-fps"] = tuning.sink_full_bank_mps / FT_M
+    fdm["ap/limit/sink-zero-bank-fps"] = tuning.sink_zero_bank_mps / FT_M
+    fdm["ap/limit/max-pitch-rad"] = tuning.max_pitch_rad
+    fdm["ap/limit/min-pitch-rad"] = tuning.min_pitch_rad
+    fdm["ap/limit/roll-rate-band-rps"] = tuning.roll_rate_band_rps
+    fdm["ap/limit/speed-rate-band-fps2"] = tuning.speed_rate_band_mps2 / FT_M
+    fdm["ap/limit/climb-band-fps"] = tuning.climb_band_mps / FT_M
+    fdm["ap/limit/pitch-band-rad"] = tuning.pitch_band_rad
+    # Gains per metre become gains per foot.
+    fdm["ap/gain/track-kp"] = tuning.track_kp
+    fdm["ap/gain/track-ki"] = tuning.track_ki
+    fdm["ap/gain/roll-kp"] = tuning.roll_kp
+    fdm["ap/gain/roll-ki"] = tuning.roll_ki
+    fdm["ap/gain/roll-kd"] = tuning.roll_kd
+    fdm["ap/gain/beta-kp"] = tuning.beta_kp
+    fdm["ap/gain/beta-ki"] = tuning.beta_ki
+    fdm["ap/gain/yaw-rate-kp"] = tuning.yaw_rate_kp
+    fdm["ap/gain/speed-kp"] = tuning.speed_kp * FT_M
+    fdm["ap/gain/speed-ki"] = tuning.speed_ki * FT_M
+    fdm["ap/gain/climb-throttle"] = tuning.climb_throttle * FT_M
+    fdm["ap/gain/accel-throttle"] = tuning.accel_throttle * FT_M
+    fdm["ap/limit/max-accel-fps2"] = tuning.max_accel_mps2 / FT_M
+    fdm["ap/gain/altitude-kp"] = tuning.altitude_kp
+    fdm["ap/gain/climb-kp"] = tuning.climb_kp * FT_M
+    fdm["ap/gain/climb-ki"] = tuning.climb_ki * FT_M
+    fdm["ap/gain/pitch-kp"] = tuning.pitch_kp
+    fdm["ap/gain/pitch-ki"] = tuning.pitch_ki
+    fdm["ap/gain/pitch-kd"] = tuning.pitch_kd
+    fdm["ap/gain/speed-protect-kp"] = tuning.speed_protect_gain
+
+
+def engage_autopilot(fdm: jsbsim.FGFDMExec, warmup_steps: int) -> None:
+    """Hand a trimmed aircraft to the autopilot without a jump in its controls."""
+    # A few steps with the trimmed controls warm the rate estimates and evaluate the
+    # slower channels (feed-forward tables, limits); simulation time starts after.
+    for _ in range(warmup_steps):
+        fdm.run()
+    # Preset the integrators with the trim's residual over the feed-forward, so the
+    # loops take over without a jump, and hand the elevator trim to the autopilot.
+    elevator_norm = fdm["fcs/elevator-cmd-norm"] + fdm["fcs/pitch-trim-cmd-norm"]
+    pitch_ff_rad = fdm["ap/ff/alpha-rad"] * math.cos(fdm["attitude/phi-rad"])
+    fdm["ap/elevator-correction-norm/initial-integrator-value"] = elevator_norm - fdm["ap/ff/elevator-norm"]
+    fdm["ap/pitch-correction-rad/initial-integrator-value"] = fdm["attitude/theta-rad"] - pitch_ff_rad
+    fdm["ap/throttle-correction-norm/initial-integrator-value"] = (
+        fdm["fcs/throttle-cmd-norm"] - fdm["ap/ff/throttle-norm"]
+    )
+    fdm["fcs/pitch-trim-cmd-norm"] = 0.0
+    fdm["ap/engaged"] = 1.0
+
+
+def write_turbulence(fdm: jsbsim.FGFDMExec, level: Turbulence, seed: int) -> None:
+    """Switch JSBSim's MIL-F-8785C turbulence to ``level`` (NONE: off), its random stream
+    restarted from ``seed`` (FGWinds::SetRandomSeed gives the turbulence its own generator)."""
+    if level is Turbulence.NONE:
+        fdm["atmosphere/turb-type"] = NO_TURBULENCE
+        fdm["atmosphere/turbulence/milspec/severity"] = 0
+        return
+    fdm["atmosphere/randomseed"] = seed
+    fdm["atmosphere/turb-type"] = MILSPEC_TURBULENCE
+    fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = level.wind_at_20ft_kt * KT_FPS
+    fdm["atmosphere/turbulence/milspec/severity"] = level.exceedance_index
+
+
+def start_cosine_gust(fdm: jsbsim.FGFDMExec, gust: Gust) -> None:
+    """Start ``gust`` now as JSBSim's 1-cosine gust in the local NED frame: rise and fall
+    over its ramp, hold between, the peak as magnitude (JSBSim normalises the direction)."""
+    fdm["atmosphere/cosine-gust/startup-duration-sec"] = gust.ramp_s
+    fdm["atmosphere/cosine-gust/steady-duration-sec"] = gust.hold_s
+    fdm["atmosphere/cosine-gust/end-duration-sec"] = gust.ramp_s
+    fdm["atmosphere/cosine-gust/magnitude-ft_sec"] = gust.peak_mps / FT_M
+    fdm["atmosphere/cosine-gust/frame"] = LOCAL_GUST_FRAME
+    fdm["atmosphere/cosine-gust/X-velocity-ft_sec"] = gust.north_mps / FT_M
+    fdm["atmosphere/cosine-gust/Y-velocity-ft_sec"] = gust.east_mps / FT_M
+    fdm["atmosphere/cosine-gust/Z-velocity-ft_sec"] = gust.down_mps / FT_M
+    fdm["atmosphere/cosine-gust/start"] = 1

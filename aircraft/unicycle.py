@@ -3,14 +3,25 @@
 Used to reproduce the paper exactly and as the reference implementation of the
 vehicle interface. Integration over a step is exact for a constant (v, omega). A bank
 command is flown as the coordinated turn omega = g tan(phi) / v at the flown airspeed.
+The air mass moves with the steady wind plus any gust (1-cosine, :class:`Gust`), and the
+unicycle drifts with it, integrated exactly; it has no turbulence model.
 """
 
 from __future__ import annotations
 
 import math
 
+from aircraft.atmosphere import Gust, Turbulence
 from aircraft.envelope import UNBOUNDED_UNICYCLE, Envelope
-from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState, clamp_request, steps_for
+from aircraft.vehicle import (
+    FlownCommand,
+    VehicleCommand,
+    VehicleState,
+    check_new_gust,
+    check_turbulence_seed,
+    clamp_request,
+    steps_for,
+)
 from guidance.se2 import unicycle_displacement, wrap_angle
 
 
@@ -38,6 +49,7 @@ class Unicycle:
         self._east_m = east_m
         self._heading_rad = heading_rad
         self._wind_ne_mps = (0.0, 0.0)
+        self._gusts: list[Gust] = []
         self._flown = envelope.clamp(airspeed_mps, 0.0, altitude_m, fallback=(airspeed_mps, 0.0, altitude_m))
         self._state: VehicleState | None = None  # built on demand, dropped when anything changes
 
@@ -54,18 +66,52 @@ class Unicycle:
         self._wind_ne_mps = (float(north_mps), float(east_mps))
         self._state = None
 
+    def set_turbulence(self, level: Turbulence, seed: int) -> None:
+        """Accepts only Turbulence.NONE: the unicycle has no turbulence model."""
+        check_turbulence_seed(seed)
+        if Turbulence(level) is not Turbulence.NONE:
+            raise ValueError(
+                f"vehicle {self.name!r} is a unicycle, which has no turbulence model: "
+                f"turbulence must be 'none', got {str(level)!r}"
+            )
+
+    def schedule_gust(self, gust: Gust) -> None:
+        """Drift with ``gust`` (home NED; its vertical part is ignored, the unicycle is planar)."""
+        check_new_gust(gust, self._gusts, self._time_s, 0.0)
+        self._gusts.append(gust)
+        self._state = None
+
     def advance(self, duration_s: float) -> VehicleState:
         steps = steps_for(duration_s, self._dt_s)
         t = steps * self._dt_s
         v = self._flown.airspeed_mps
         w = self._flown.turn_rate_rps
         dn, de = unicycle_displacement(self._heading_rad, v, w, t)
-        self._north_m += dn + self._wind_ne_mps[0] * t
-        self._east_m += de + self._wind_ne_mps[1] * t
+        gust_n_m, gust_e_m = self._gust_drift_m(self._time_s, self._time_s + t)
+        self._north_m += dn + self._wind_ne_mps[0] * t + gust_n_m
+        self._east_m += de + self._wind_ne_mps[1] * t + gust_e_m
         self._heading_rad = wrap_angle(self._heading_rad + w * t)
         self._time_s += t
+        self._gusts = [g for g in self._gusts if g.end_s > self._time_s]
         self._state = None
         return self.state
+
+    def _gust_drift_m(self, t0_s: float, t1_s: float) -> tuple[float, float]:
+        """How far the gusts carry the air mass from ``t0_s`` to ``t1_s``, m (north, east)."""
+        north_m = east_m = 0.0
+        for gust in self._gusts:
+            carried_s = gust.factor_integral_s(t1_s) - gust.factor_integral_s(t0_s)
+            north_m += gust.north_mps * carried_s
+            east_m += gust.east_mps * carried_s
+        return north_m, east_m
+
+    def _wind_now_ne_mps(self) -> tuple[float, float]:
+        north_mps, east_mps = self._wind_ne_mps
+        for gust in self._gusts:
+            factor = gust.factor(self._time_s)
+            north_mps += gust.north_mps * factor
+            east_mps += gust.east_mps * factor
+        return north_mps, east_mps
 
     @property
     def state(self) -> VehicleState:
@@ -75,8 +121,9 @@ class Unicycle:
 
     def _build_state(self) -> VehicleState:
         v = self._flown.airspeed_mps
-        vn = v * math.cos(self._heading_rad) + self._wind_ne_mps[0]
-        ve = v * math.sin(self._heading_rad) + self._wind_ne_mps[1]
+        wind_n, wind_e = self._wind_now_ne_mps()
+        vn = v * math.cos(self._heading_rad) + wind_n
+        ve = v * math.sin(self._heading_rad) + wind_e
         return VehicleState(
             time_s=self._time_s,
             north_m=self._north_m,
@@ -93,8 +140,8 @@ class Unicycle:
             bank_rad=self._bank_rad(),
             angle_of_attack_rad=0.0,
             track_rad=wrap_angle(self._heading_rad),
-            wind_north_mps=self._wind_ne_mps[0],
-            wind_east_mps=self._wind_ne_mps[1],
+            wind_north_mps=wind_n,
+            wind_east_mps=wind_e,
             flown=self._flown,
         )
 

@@ -13,10 +13,16 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+from aircraft.atmosphere import Gust, Turbulence
 from aircraft.envelope import Envelope, FlownCommand
 
 # Envelope and FlownCommand belong to the interface: a vehicle holds one and returns the other.
-__all__ = ["Envelope", "FlownCommand", "Vehicle", "VehicleCommand", "VehicleState", "clamp_request", "steps_for"]
+__all__ = [
+    "Envelope", "FlownCommand", "Gust", "Turbulence", "Vehicle", "VehicleCommand", "VehicleState",
+    "check_new_gust", "check_turbulence_seed", "clamp_request", "steps_for",
+]
+
+MAX_SEED = (1 << 31) - 1  # JSBSim's atmosphere/randomseed is a C int
 
 
 @dataclass(frozen=True)
@@ -54,6 +60,10 @@ class VehicleState:
     (it differs from the nose heading by the sideslip). wind_north_mps, wind_east_mps:
     the wind at the aircraft without its turbulence (steady wind plus any gust), m/s
     toward north and east. flown: the clamped command being flown.
+    turbulence_north_mps, turbulence_east_mps: the turbulence part of the wind at the
+    aircraft, m/s (the air moves at wind + turbulence; 0 without turbulence).
+    wind_down_mps: the vertical part of the wind without turbulence (a gust's), m/s,
+    down positive.
     """
 
     time_s: float
@@ -74,6 +84,9 @@ class VehicleState:
     wind_north_mps: float
     wind_east_mps: float
     flown: FlownCommand
+    turbulence_north_mps: float = 0.0
+    turbulence_east_mps: float = 0.0
+    wind_down_mps: float = 0.0
 
     def __post_init__(self) -> None:
         isfinite = math.isfinite  # one expression on the hot path; names only when it fails
@@ -115,6 +128,16 @@ class Vehicle(Protocol):
         """Set a steady wind (the direction the air moves toward), m/s."""
         ...
 
+    def set_turbulence(self, level: Turbulence, seed: int) -> None:
+        """Fly in turbulence of ``level`` (NONE: none), drawn from random stream ``seed``:
+        the same seed repeats the same turbulence bit for bit."""
+        ...
+
+    def schedule_gust(self, gust: Gust) -> None:
+        """Blow ``gust`` (home NED axes) at its start time; raises ValueError when it starts
+        before the vehicle's time or overlaps a gust already scheduled."""
+        ...
+
     def close(self) -> None:
         """Release resources held by the vehicle."""
         ...
@@ -129,6 +152,28 @@ def clamp_request(envelope: Envelope, request: VehicleCommand, previous: FlownCo
     if request.bank_rad is None:
         return envelope.clamp(request.airspeed_mps, request.turn_rate_rps, request.altitude_m, previous.fallback)
     return envelope.clamp_bank(request.airspeed_mps, request.bank_rad, request.altitude_m, previous.bank_fallback)
+
+
+def check_turbulence_seed(seed: int) -> int:
+    """``seed`` when it is a usable random seed (an int in [0, 2^31 - 1]), else ValueError."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"turbulence seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
+    return seed
+
+
+def check_new_gust(gust: Gust, scheduled: list[Gust], time_s: float, gap_s: float) -> None:
+    """Raise ValueError when ``gust`` starts before ``time_s`` or comes within ``gap_s`` of
+    one of ``scheduled`` (one gust at a time, as JSBSim's cosine gust)."""
+    if not isinstance(gust, Gust):
+        raise ValueError(f"expected a Gust, got {gust!r}")
+    if gust.start_s < time_s - 1e-9:
+        raise ValueError(f"gust starting at {gust.start_s:g} s is in the past (vehicle time {time_s:g} s)")
+    for other in scheduled:
+        if gust.overlaps(other, gap_s):
+            raise ValueError(
+                f"gust at {gust.start_s:g}-{gust.end_s:g} s overlaps the gust at {other.start_s:g}-{other.end_s:g} s "
+                f"on the same vehicle (one gust at a time, at least {gap_s:g} s apart)"
+            )
 
 
 def steps_for(duration_s: float, dt_s: float) -> int:
