@@ -105,13 +105,15 @@ class Unicycle:
             east_m += gust.east_mps * carried_s
         return north_m, east_m
 
-    def _wind_now_ne_mps(self) -> tuple[float, float]:
+    def _wind_now_ned_mps(self) -> tuple[float, float, float]:
         north_mps, east_mps = self._wind_ne_mps
+        down_mps = 0.0  # reported, though the planar unicycle does not move with it
         for gust in self._gusts:
             factor = gust.factor(self._time_s)
             north_mps += gust.north_mps * factor
             east_mps += gust.east_mps * factor
-        return north_mps, east_mps
+            down_mps += gust.down_mps * factor
+        return north_mps, east_mps, down_mps
 
     @property
     def state(self) -> VehicleState:
@@ -121,7 +123,7 @@ class Unicycle:
 
     def _build_state(self) -> VehicleState:
         v = self._flown.airspeed_mps
-        wind_n, wind_e = self._wind_now_ne_mps()
+        wind_n, wind_e, wind_d = self._wind_now_ned_mps()
         vn = v * math.cos(self._heading_rad) + wind_n
         ve = v * math.sin(self._heading_rad) + wind_e
         return VehicleState(
@@ -143,6 +145,7 @@ class Unicycle:
             wind_north_mps=wind_n,
             wind_east_mps=wind_e,
             flown=self._flown,
+            wind_down_mps=wind_d,
         )
 
     def _bank_rad(self) -> float:

@@ -24,6 +24,7 @@ from arduplane_link import (
     unicycle,
 )
 
+from aircraft.atmosphere import Gust
 from aircraft.local_frame import DEFAULT_HOME
 
 pytestmark = pytest.mark.sitl
@@ -318,12 +319,30 @@ def test_timesync_requests_are_answered_and_lockstep_ticks_come_from_the_clock(t
 
 def test_wind_says_where_the_wind_comes_from(tmp_path):
     # GCS_MAVLink_Plane.cpp send_wind: direction = degrees(atan2(-wind_e, -wind_n)), the
-    # direction it blows from; speed the horizontal speed; speed_z the vertical one.
+    # direction it blows from; speed the length of the wind vector; speed_z its down part.
     aircraft = unicycle()
     aircraft.set_wind(3.0, 4.0)  # the air moves 3 m/s north and 4 m/s east
-    flight = fly([aircraft], tmp_path, 2.0, at({0.2: [long(INTERVAL, apm.MAVLINK_MSG_ID_WIND, 200_000)]}),
-                 wind_ne_mps=(3.0, 4.0))
+    flight = fly([aircraft], tmp_path, 2.0, at({0.2: [long(INTERVAL, apm.MAVLINK_MSG_ID_WIND, 200_000)]}))
     winds = [h.message for h in flight.of("WIND", 1) if h.time_s >= 0.5]
     assert winds
     for m in winds:
         assert (m.direction, m.speed, m.speed_z) == pytest.approx((math.degrees(math.atan2(-4.0, -3.0)), 5.0, 0.0))
+
+
+def test_wind_follows_a_gust_and_leaves_out_nothing_of_it(tmp_path):
+    # send_wind from the wind vector (north, east, down) = steady + gust: direction
+    # atan2(-e, -n), speed |wind| (3-D, Vector3f::length), speed_z = down. The gust blows
+    # 4 m/s west and 2 m/s down at its peak, on top of a 3 m/s north wind.
+    aircraft = unicycle()
+    aircraft.set_wind(3.0, 0.0)
+    gust = Gust(start_s=0.5, duration_s=2.0, north_mps=0.0, east_mps=-4.0, down_mps=2.0, ramp_s=0.5)
+    aircraft.schedule_gust(gust)
+    flight = fly([aircraft], tmp_path, 3.0, at({0.05: [long(INTERVAL, apm.MAVLINK_MSG_ID_WIND, 50_000)]}))
+    winds = [h for h in flight.of("WIND", 1) if h.time_s >= 0.1]
+    assert len(winds) > 40 and any(gust.factor(h.time_s) == 1.0 for h in winds)
+    for h in winds:
+        f = gust.factor(h.time_s + TICK_S)  # the burst at t_k is stamped t_(k-1) (Heard)
+        north, east, down = 3.0, -4.0 * f, 2.0 * f
+        direction_error_deg = (h.message.direction - math.degrees(math.atan2(-east, -north)) + 180.0) % 360.0 - 180.0
+        assert direction_error_deg == pytest.approx(0.0, abs=1e-4)  # -180 and 180 are one direction
+        assert (h.message.speed, h.message.speed_z) == pytest.approx((math.sqrt(north**2 + east**2 + down**2), down))

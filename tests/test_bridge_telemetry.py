@@ -35,11 +35,14 @@ BANKS_RAD = {1: math.radians(30.0), 2: 0.0, 3: -0.2}
 
 def fleet():
     envelope = envelope_for("c172p")
-    return [
+    vehicles = [
         Unicycle("lead", 0.0, 0.0, 0.3, 40.0, 300.0, envelope, 1 / 120),
         Unicycle("left", -80.0, -60.0, 0.3, 42.0, 310.0, envelope, 1 / 120),
         Unicycle("right", -80.0, 60.0, 0.3, 44.0, 320.0, envelope, 1 / 120),
     ]
+    for vehicle in vehicles:  # WIND reports each vehicle's own wind
+        vehicle.set_wind(*WIND_NE_MPS)
+    return vehicles
 
 
 def turning(time_s, view):
@@ -53,7 +56,7 @@ def flight(tmp_path_factory):
     out_dir = tmp_path_factory.mktemp("telemetry")
     config = BridgeConfig(
         duration_s=DURATION_S, guidance_hz=GUIDANCE_HZ, telemetry_hz=TELEMETRY_HZ, bind_port=0,
-        out_dir=out_dir, startup_timeout_s=10.0, lockstep_timeout_s=10.0, wind_ne_mps=WIND_NE_MPS,
+        out_dir=out_dir, startup_timeout_s=10.0, lockstep_timeout_s=10.0,
     )
     result, client = fly_scripted(fleet(), config, turning)
     return result, client, load_truth(out_dir / "truth.npz")

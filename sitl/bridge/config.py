@@ -39,8 +39,8 @@ class BridgeConfig:
     0 turns a stream off.
     start_modes: each vehicle's flight mode at the start ("LOITER", "GUIDED", "CIRCLE"
     or "RTL"), in vehicle order; empty: LOITER for every vehicle.
-    wind_ne_mps: the simulated wind (north, east), m/s, that WIND reports; the vehicles
-    are given it by whoever builds them.
+    wind_ne_mps: the mission's steady wind (north, east), m/s, checked but no longer read:
+    WIND reports each vehicle's own wind (its state), which its builder set.
     """
 
     duration_s: float

@@ -62,8 +62,7 @@ class HostedSystem:
         home = config.home
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = home.lat_deg, home.lon_deg, home.alt_m
         self.telemetry = TelemetryEncoder(
-            self.mav, (home.lat_deg, home.lon_deg, home.alt_m), tlog_timestamp_us(config.start_unix_s, 0.0),
-            config.wind_ne_mps,
+            self.mav, (home.lat_deg, home.lon_deg, home.alt_m), tlog_timestamp_us(config.start_unix_s, 0.0)
         )
         self.tlog: TlogWriter | None = None
         self.pending: list[mavlink.MAVLink_message] = []

@@ -20,8 +20,11 @@ function it follows (ArduPlane/GCS_MAVLink_Plane.cpp, libraries/GCS_MAVLink/GCS_
   m/s field) and the distance from the loiter circle.
 - POSITION_TARGET_GLOBAL_INT (``send_position_target_global_int``): the target point
   (the loiter centre) at its altitude above sea level, MAV_FRAME_GLOBAL.
-- WIND (``GCS_MAVLINK_Plane::send_wind``): the simulated wind (ArduPlane sends its
-  estimate): the direction it blows from, degrees, its speed, and 0 vertical.
+- WIND (``GCS_MAVLINK_Plane::send_wind``): the aircraft's wind now, steady plus gust
+  without the turbulence (ArduPlane sends its EKF's estimate, which follows that slow
+  wind, not the turbulence): the direction it blows from, degrees, the length of the
+  wind vector, vertical part included, as ``wind.length()``, and the vertical part,
+  down positive (``wind.z``, NED).
 - HOME_POSITION (``send_home_position``).
 - TIMESYNC, when asked for (off by default): the autopilot's own time-sync request,
   tc1 = 0, ts1 = the simulation time in ns plus the system id (``send_timesync``), from the
@@ -117,21 +120,24 @@ def _whole_degrees(angle_deg: float) -> int:
     return int(angle_deg) if math.isfinite(angle_deg) else 0
 
 
+def wind_fields(state: VehicleState) -> tuple[float, float, float]:
+    """WIND's (direction the wind comes from, deg in [-180, 180]; speed, m/s; vertical
+    speed, m/s, down positive) from the state's wind without turbulence, as
+    ``GCS_MAVLINK_Plane::send_wind`` fills them from a NED wind vector."""
+    north, east, down = state.wind_north_mps, state.wind_east_mps, state.wind_down_mps
+    return math.degrees(math.atan2(-east, -north)), math.sqrt(north * north + east * east + down * down), down
+
+
 class TelemetryEncoder:
     """Builds the telemetry packets of one system. Home is (lat deg, lon deg, alt m above
-    sea level); wind_ne_mps the simulated wind, m/s toward north and east."""
+    sea level)."""
 
-    def __init__(
-        self, mav: mavlink.MAVLink, home: tuple[float, float, float], start_unix_us: int,
-        wind_ne_mps: tuple[float, float] = (0.0, 0.0),
-    ) -> None:
+    def __init__(self, mav: mavlink.MAVLink, home: tuple[float, float, float], start_unix_us: int) -> None:
         self.mav = mav
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = home
         self.start_unix_us = start_unix_us
         self._home_lat_e7 = degrees_e7(self.home_lat_deg)
         self._home_lon_e7 = degrees_e7(self.home_lon_deg)
-        wind_n, wind_e = wind_ne_mps
-        self._wind = (math.degrees(math.atan2(-wind_e, -wind_n)), math.hypot(wind_n, wind_e))
 
     def packets(
         self, names: list[str], time_s: float, state: VehicleState, autopilot: Autopilot, rates: BodyRates
@@ -190,7 +196,7 @@ class TelemetryEncoder:
         if name == "HOME_POSITION":
             return pack(mav, self.home_position(time_s))
         if name == "WIND":
-            return _WIND.frame(mav, self._wind[0], self._wind[1], 0.0)
+            return _WIND.frame(mav, *wind_fields(state))
         if name == "TIMESYNC":  # ArduPilot adds its system id to tell the answers to its own requests
             return _TIMESYNC.frame(mav, 0, int(round(time_s * 1e9)) + mav.srcSystem)
         if name == "POSITION_TARGET_GLOBAL_INT":

@@ -2,7 +2,9 @@
 
 :class:`TruthRecorder` is a tick observer that fills preallocated arrays and writes
 ``truth.npz`` on close; :func:`load_truth` reads it back. Row k holds the state at tick
-time t_k and the command being flown then.
+time t_k and the command being flown then. The wind columns are the wind at the
+aircraft without its turbulence (steady plus gust) and the turbulence apart, m/s; a file
+written before they existed does not load.
 """
 
 from __future__ import annotations
@@ -32,6 +34,11 @@ STATE_FIELDS = (
     "climb_rate_mps",
     "bank_rad",
     "angle_of_attack_rad",
+    "track_rad",
+    "wind_north_mps",
+    "wind_east_mps",
+    "turbulence_north_mps",
+    "turbulence_east_mps",
 )
 #: Float columns taken from the flown command.
 #: flown_bank_rad is NaN while a track-rate command is flown.
@@ -62,6 +69,11 @@ class Truth:
     climb_rate_mps: np.ndarray
     bank_rad: np.ndarray
     angle_of_attack_rad: np.ndarray
+    track_rad: np.ndarray
+    wind_north_mps: np.ndarray
+    wind_east_mps: np.ndarray
+    turbulence_north_mps: np.ndarray
+    turbulence_east_mps: np.ndarray
     flown_airspeed_mps: np.ndarray
     flown_turn_rate_rps: np.ndarray
     flown_altitude_m: np.ndarray
@@ -115,6 +127,11 @@ class TruthRecorder:
             [s.climb_rate_mps for s in states],
             [s.bank_rad for s in states],
             [s.angle_of_attack_rad for s in states],
+            [s.track_rad for s in states],
+            [s.wind_north_mps for s in states],
+            [s.wind_east_mps for s in states],
+            [s.turbulence_north_mps for s in states],
+            [s.turbulence_east_mps for s in states],
             [s.flown.airspeed_mps for s in states],
             [s.flown.turn_rate_rps for s in states],
             [s.flown.altitude_m for s in states],
