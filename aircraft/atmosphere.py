@@ -34,6 +34,46 @@ class Turbulence(StrEnum):
         light 10^-2 (3), moderate 10^-3 (4), severe 10^-5 (6); 0 disables."""
         return _EXCEEDANCE_INDEX[self]
 
+    def sigma_u_mps(self, altitude_asl_m: float) -> float:
+        """The longitudinal turbulence intensity sigma_u, m/s, at ``altitude_asl_m`` above
+        sea level, as JSBSim's FGWinds::Turbulence computes it: below 1000 ft the
+        low-altitude model sigma_w = W20 / 10, sigma_u = sigma_w / (0.177 + 0.000823 h)^0.4
+        (MIL-F-8785C fig. 11, h in ft); above 2000 ft the probability-of-exceedance curve
+        (fig. 7); linear between."""
+        if self is Turbulence.NONE:
+            return 0.0
+        h_ft = max(altitude_asl_m / _FT_M, 10.0)  # JSBSim clips the height at 10 ft
+        sigma_w_fps = 0.1 * self.wind_at_20ft_kt * _KT_FPS
+        if h_ft <= 1000.0:
+            return sigma_w_fps / math.pow(0.177 + 0.000823 * h_ft, 0.4) * _FT_M
+        high_fps = _interpolate(h_ft, _POE_ALTITUDES_FT, _POE_SIGMA_FPS[self.exceedance_index])
+        if h_ft <= 2000.0:
+            return (sigma_w_fps + (h_ft - 1000.0) / 1000.0 * (high_fps - sigma_w_fps)) * _FT_M
+        return high_fps * _FT_M
+
+
+_FT_M = 0.3048
+_KT_FPS = 1852.0 / 3600.0 / _FT_M
+# MIL-F-8785C fig. 7 as FGWinds.cpp tabulates it: sigma (ft/s) against altitude (ft), for
+# the exceedance rows the levels use.
+_POE_ALTITUDES_FT = (500.0, 1750.0, 3750.0, 7500.0, 15000.0, 25000.0, 35000.0, 45000.0, 55000.0, 65000.0,
+                     75000.0, 80000.0)
+_POE_SIGMA_FPS = {
+    3: (6.6, 6.9, 7.4, 6.7, 4.6, 2.7, 0.4, 0.0, 0.0, 0.0, 0.0, 0.0),
+    4: (8.6, 9.6, 10.6, 10.1, 8.0, 6.6, 5.0, 4.2, 2.7, 0.0, 0.0, 0.0),
+    6: (15.6, 17.6, 23.0, 23.6, 22.1, 20.0, 16.0, 15.1, 12.1, 7.9, 6.2, 5.1),
+}
+
+
+def _interpolate(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
+    """Piecewise-linear, held constant beyond the ends (as JSBSim's FGTable)."""
+    if x <= xs[0]:
+        return ys[0]
+    for x0, x1, y0, y1 in zip(xs, xs[1:], ys, ys[1:], strict=False):
+        if x <= x1:
+            return y0 + (x - x0) / (x1 - x0) * (y1 - y0)
+    return ys[-1]
+
 
 _WIND_AT_20FT_KT = {Turbulence.NONE: 0.0, Turbulence.LIGHT: 15.0, Turbulence.MODERATE: 30.0, Turbulence.SEVERE: 45.0}
 _EXCEEDANCE_INDEX = {Turbulence.NONE: 0, Turbulence.LIGHT: 3, Turbulence.MODERATE: 4, Turbulence.SEVERE: 6}

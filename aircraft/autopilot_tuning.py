@@ -49,7 +49,10 @@ class AutopilotTuning:
     reaches zero (spiral-dive recovery: wings level before pulling up); likewise
     sink_full_bank_mps, sink_zero_bank_mps for how far the aircraft sinks below its
     climb-rate command (the elevator cannot hold the turn). max_pitch_rad,
-    min_pitch_rad: pitch command limits.
+    min_pitch_rad: pitch command limits. turbulence_margin_sigmas: in turbulence, the
+    bank reference, the airspeed floor and the low-speed protection rise by this many
+    of its sigma_u (the airspeed dips about 3 sigma below its command over minutes in
+    it: a c172p at 47 m/s in severe turbulence, docs/aircraft.md).
     """
 
     track_kp: float
@@ -93,6 +96,7 @@ class AutopilotTuning:
     sink_zero_bank_mps: float = 8.0
     max_pitch_rad: float = 0.35
     min_pitch_rad: float = -0.3
+    turbulence_margin_sigmas: float = 3.0
 
 
 # Tuned on step responses in turn rate, airspeed and altitude at 35-60 m/s (c172p) and

@@ -26,11 +26,14 @@ from aircraft.autopilot_tuning import tuning_for
 from aircraft.envelope import Envelope, coordinated_turn_rate_rps, envelope_for
 from aircraft.jsbsim_loader import (
     FT_M,
+    STATE_PROPERTIES,
     configure_autopilot,
     engage_autopilot,
     new_fdm,
     start_cosine_gust,
     trim_quietly,
+    turbulence_margin_eas_mps,
+    write_stall_protection,
     write_turbulence,
 )
 from aircraft.local_frame import DEFAULT_HOME, LocalFrame
@@ -53,34 +56,6 @@ MIN_TRIM_HEIGHT_M = 20.0  # JSBSim's trim fails (or crashes) with the wheels nea
 ENGAGE_WARMUP_STEPS = 4  # steps between two runs of the slowest channel that must be current
 
 
-# Read for every state, in the order _read_state unpacks them.
-_STATE_PROPERTIES = (
-    "position/ecef-x-ft",
-    "position/ecef-y-ft",
-    "position/ecef-z-ft",
-    "velocities/ecef-x-fps",
-    "velocities/ecef-y-fps",
-    "velocities/ecef-z-fps",
-    "position/lat-geod-rad",
-    "position/long-gc-rad",
-    "attitude/psi-rad",
-    "position/h-sl-ft",
-    "velocities/vtrue-fps",
-    "ap/track-rate-rps",
-    "velocities/h-dot-fps",
-    "attitude/phi-rad",
-    "aero/alpha-rad",
-    "ap/air-north-fps",
-    "ap/air-east-fps",
-    # Total wind = steady + cosine gust + turbulence (FGWinds::Run); the state's wind is
-    # the total less the turbulence.
-    "atmosphere/total-wind-north-fps",
-    "atmosphere/total-wind-east-fps",
-    "atmosphere/total-wind-down-fps",
-    "atmosphere/turb-north-fps",
-    "atmosphere/turb-east-fps",
-    "atmosphere/turb-down-fps",
-)
 # Written by every command: true airspeed (ft/s), track rate (rad/s), altitude above sea
 # level (ft), lateral mode (0 track rate, 1 bank hold), bank angle (rad).
 _COMMAND_PROPERTIES = ("ap/airspeed-cmd-fps", "ap/turn-rate-cmd-rps", "ap/altitude-cmd-ft",
@@ -158,7 +133,7 @@ class JSBSimAircraft:
         # Property nodes, looked up once: a node read or write costs a fraction of a
         # lookup by name, and the state is read after every advance.
         self._state_getters: tuple[Callable[[], float], ...] = tuple(
-            _property_node(fdm, name).get_double_value for name in _STATE_PROPERTIES
+            _property_node(fdm, name).get_double_value for name in STATE_PROPERTIES
         )
         self._command_setters: tuple[Callable[[float], bool], ...] = tuple(
             _property_node(fdm, name).set_double_value for name in _COMMAND_PROPERTIES
@@ -171,6 +146,7 @@ class JSBSimAircraft:
         configure_autopilot(fdm, self._tuning, self.envelope)
         self._sigma_getter: Callable[[], float] | None = _property_node(fdm, "atmosphere/sigma").get_double_value
         self._floor_eas_mps = self._tuning.floor_stall_margin * self._tuning.stall_equivalent_airspeed_mps
+        self._margin_eas_mps = 0.0  # the turbulence's margin on every stall protection
         self._flown = FlownCommand(airspeed_mps, 0.0, altitude_m)
         self._flown = self._clamp(VehicleCommand(airspeed_mps, 0.0, altitude_m), self._flown)
         self._write_command(self._flown)
@@ -265,9 +241,15 @@ class JSBSimAircraft:
         """Fly in JSBSim's MIL-F-8785C Dryden turbulence of ``level`` (NONE switches it off).
 
         ``seed`` restarts its own random stream (``atmosphere/randomseed``): the same seed,
-        the same turbulence bit for bit. The intensity follows the altitude above sea level
-        (docs/aircraft.md, "Turbulence and gusts")."""
-        write_turbulence(self._open_fdm(), Turbulence(level), check_turbulence_seed(seed))
+        the same turbulence bit for bit. Every stall protection rises by the tuning's
+        margin of turbulence sigmas at this altitude (docs/aircraft.md, "Turbulence and gusts")."""
+        fdm = self._open_fdm()
+        level = Turbulence(level)
+        write_turbulence(fdm, level, check_turbulence_seed(seed))
+        margin = turbulence_margin_eas_mps(fdm, level, self._tuning)
+        write_stall_protection(fdm, self._tuning, margin)
+        self._floor_eas_mps += margin - self._margin_eas_mps  # the next command's floor
+        self._margin_eas_mps = margin
 
     def schedule_gust(self, gust: Gust) -> None:
         """Blow the 1-cosine ``gust`` (JSBSim's ``atmosphere/cosine-gust``) from its start time.

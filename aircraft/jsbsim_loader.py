@@ -45,6 +45,34 @@ MILSPEC_TURBULENCE = 3  # atmosphere/turb-type: MIL-F-8785C / MIL-HDBK-1797 Dryd
 NO_TURBULENCE = 0  # ttNone
 LOCAL_GUST_FRAME = 3  # atmosphere/cosine-gust/frame: local NED (FGWinds' gfLocal)
 AUTOPILOT_SYSTEM = "formation_autopilot"
+# Read for every state, in the order JSBSimAircraft._read_state unpacks them.
+STATE_PROPERTIES = (
+    "position/ecef-x-ft",
+    "position/ecef-y-ft",
+    "position/ecef-z-ft",
+    "velocities/ecef-x-fps",
+    "velocities/ecef-y-fps",
+    "velocities/ecef-z-fps",
+    "position/lat-geod-rad",
+    "position/long-gc-rad",
+    "attitude/psi-rad",
+    "position/h-sl-ft",
+    "velocities/vtrue-fps",
+    "ap/track-rate-rps",
+    "velocities/h-dot-fps",
+    "attitude/phi-rad",
+    "aero/alpha-rad",
+    "ap/air-north-fps",
+    "ap/air-east-fps",
+    # Total wind = steady + cosine gust + turbulence (FGWinds::Run); the state's wind is
+    # the total less the turbulence.
+    "atmosphere/total-wind-north-fps",
+    "atmosphere/total-wind-east-fps",
+    "atmosphere/total-wind-down-fps",
+    "atmosphere/turb-north-fps",
+    "atmosphere/turb-east-fps",
+    "atmosphere/turb-down-fps",
+)
 
 _lock = threading.Lock()
 _derived: dict[str, Path] = {}
@@ -199,10 +227,7 @@ def configure_autopilot(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, env: Env
     fdm["ap/limit/max-climb-fps"] = min(max_climb_mps, tuning.max_vertical_speed_mps) / FT_M
     fdm["ap/limit/ground-floor-ft"] = tuning.ground_floor_m / FT_M
     fdm["ap/gain/ground-descent-kp"] = tuning.ground_descent_gain
-    stall_eas_fps = tuning.stall_equivalent_airspeed_mps / FT_M
-    fdm["ap/limit/bank-reference-fps"] = tuning.bank_stall_margin * stall_eas_fps
-    fdm["ap/limit/floor-eas-fps"] = tuning.floor_stall_margin * stall_eas_fps
-    fdm["ap/limit/low-speed-eas-fps"] = tuning.protect_stall_margin * stall_eas_fps
+    write_stall_protection(fdm, tuning, 0.0)
     fdm["ap/limit/high-speed-fps"] = (env.max_airspeed_mps + tuning.high_speed_margin_mps) / FT_M
     fdm["ap/limit/alpha-protect-rad"] = tuning.alpha_protect_rad
     fdm["ap/limit/alpha-bank-span-rad"] = tuning.alpha_bank_span_rad
@@ -283,3 +308,19 @@ def start_cosine_gust(fdm: jsbsim.FGFDMExec, gust: Gust) -> None:
     fdm["atmosphere/cosine-gust/Y-velocity-ft_sec"] = gust.east_mps / FT_M
     fdm["atmosphere/cosine-gust/Z-velocity-ft_sec"] = gust.down_mps / FT_M
     fdm["atmosphere/cosine-gust/start"] = 1
+
+
+def write_stall_protection(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, margin_eas_mps: float) -> None:
+    """The equivalent airspeeds of the bank reference, the airspeed floor and the low-speed
+    protection: the tuning's multiples of the stall speed, plus ``margin_eas_mps``, m/s."""
+    stall_eas_mps = tuning.stall_equivalent_airspeed_mps
+    fdm["ap/limit/bank-reference-fps"] = (tuning.bank_stall_margin * stall_eas_mps + margin_eas_mps) / FT_M
+    fdm["ap/limit/floor-eas-fps"] = (tuning.floor_stall_margin * stall_eas_mps + margin_eas_mps) / FT_M
+    fdm["ap/limit/low-speed-eas-fps"] = (tuning.protect_stall_margin * stall_eas_mps + margin_eas_mps) / FT_M
+
+
+def turbulence_margin_eas_mps(fdm: jsbsim.FGFDMExec, level: Turbulence, tuning: AutopilotTuning) -> float:
+    """The stall margin turbulence of ``level`` needs at the aircraft's altitude, as an
+    equivalent airspeed, m/s: ``tuning.turbulence_margin_sigmas`` times its sigma_u."""
+    sigma_tas_mps = level.sigma_u_mps(fdm["position/h-sl-ft"] * FT_M)
+    return tuning.turbulence_margin_sigmas * sigma_tas_mps * math.sqrt(fdm["atmosphere/sigma"])

@@ -9,7 +9,10 @@ import numpy as np
 import pytest
 
 from aircraft.atmosphere import Gust, Turbulence
+from aircraft.autopilot_tuning import tuning_for
+from aircraft.envelope import envelope_for
 from aircraft.jsbsim_aircraft import FT_M, JSBSimAircraft
+from aircraft.vehicle import VehicleCommand
 
 pytestmark = pytest.mark.jsbsim
 
@@ -107,3 +110,31 @@ def test_gust_and_seed_errors():
         aircraft.set_turbulence(Turbulence.LIGHT, 2**31)
     with pytest.raises(ValueError, match="not a valid Turbulence"):
         aircraft.set_turbulence("storm", 1)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("turning", [False, True], ids=["straight", "turn"])
+def test_severe_turbulence_at_the_lowest_airspeed_neither_stalls_nor_crashes(seed, turning):
+    # The envelope's lowest airspeed is raised by 3 sigma_u of severe turbulence (the
+    # tuning's margin); over 3 minutes the true airspeed stays above the 1-g stall speed,
+    # the stall equivalent airspeed scaled to true airspeed by the density ratio.
+    envelope = envelope_for("c172p")
+    aircraft = JSBSimAircraft("a", airspeed_mps=envelope.min_airspeed_mps)
+    aircraft.set_turbulence(Turbulence.SEVERE, seed)
+    turn_rps = envelope.max_turn_rate_rps(envelope.min_airspeed_mps) if turning else 0.0
+    flown = aircraft.command(VehicleCommand(envelope.min_airspeed_mps, turn_rps, 300.0))
+    assert flown.airspeed_clamped and flown.airspeed_mps > envelope.min_airspeed_mps + 10.0
+    stall_tas_mps = tuning_for("c172p").stall_equivalent_airspeed_mps / math.sqrt(aircraft._fdm["atmosphere/sigma"])
+    lowest_mps, lowest_height_m, turned_rad = math.inf, math.inf, 0.0
+    for s in fly(aircraft, 180.0, tick_s=0.05):
+        lowest_mps = min(lowest_mps, s.airspeed_mps)
+        lowest_height_m = min(lowest_height_m, aircraft.height_above_ground_m)
+        turned_rad += s.turn_rate_rps * 0.05
+    assert lowest_mps > stall_tas_mps
+    assert lowest_height_m > 100.0  # 300 m commanded: vertical gusts of 6 m/s RMS cost height, not the aircraft
+    # The raised bank reference keeps the turn to about 1.05 g (Ve / (1.1 Vs + margin))^2:
+    # still a steady turn, more than one circle in the 3 minutes, and no drift when straight.
+    if turning:
+        assert turned_rad > 2.0 * math.pi
+    else:
+        assert abs(turned_rad) < 0.5
