@@ -50,9 +50,10 @@ class AutopilotTuning:
     sink_full_bank_mps, sink_zero_bank_mps for how far the aircraft sinks below its
     climb-rate command (the elevator cannot hold the turn). max_pitch_rad,
     min_pitch_rad: pitch command limits. turbulence_margin_sigmas: in turbulence, the
-    bank reference, the airspeed floor and the low-speed protection rise by this many
-    of its sigma_u (the airspeed dips about 3 sigma below its command over minutes in
-    it: a c172p at 47 m/s in severe turbulence, docs/aircraft.md).
+    airspeed floor stands at least this many of its sigma_u above the stall speed (the
+    airspeed dips about 3 sigma below its command over minutes in it: a c172p at 47 m/s
+    in severe turbulence, docs/aircraft.md); the bank reference and the low-speed
+    protection rise with it.
     """
 
     track_kp: float

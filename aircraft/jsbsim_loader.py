@@ -320,7 +320,11 @@ def write_stall_protection(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, margi
 
 
 def turbulence_margin_eas_mps(fdm: jsbsim.FGFDMExec, level: Turbulence, tuning: AutopilotTuning) -> float:
-    """The stall margin turbulence of ``level`` needs at the aircraft's altitude, as an
-    equivalent airspeed, m/s: ``tuning.turbulence_margin_sigmas`` times its sigma_u."""
+    """What turbulence of ``level`` adds to every stall protection at the aircraft's
+    altitude, as an equivalent airspeed, m/s: the airspeed floor must stand
+    ``tuning.turbulence_margin_sigmas`` sigma_u above the stall, and the calm floor's own
+    margin above the stall counts toward that."""
     sigma_tas_mps = level.sigma_u_mps(fdm["position/h-sl-ft"] * FT_M)
-    return tuning.turbulence_margin_sigmas * sigma_tas_mps * math.sqrt(fdm["atmosphere/sigma"])
+    needed_eas_mps = tuning.turbulence_margin_sigmas * sigma_tas_mps * math.sqrt(fdm["atmosphere/sigma"])
+    calm_eas_mps = (tuning.floor_stall_margin - 1.0) * tuning.stall_equivalent_airspeed_mps
+    return max(0.0, needed_eas_mps - calm_eas_mps)

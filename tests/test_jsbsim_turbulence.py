@@ -115,8 +115,8 @@ def test_gust_and_seed_errors():
 @pytest.mark.parametrize("seed", [1, 2, 3])
 @pytest.mark.parametrize("turning", [False, True], ids=["straight", "turn"])
 def test_severe_turbulence_at_the_lowest_airspeed_neither_stalls_nor_crashes(seed, turning):
-    # The envelope's lowest airspeed is raised by 3 sigma_u of severe turbulence (the
-    # tuning's margin); over 3 minutes the true airspeed stays above the 1-g stall speed,
+    # The envelope's lowest airspeed is raised to 3 sigma_u of severe turbulence above the
+    # stall (the tuning's margin); over 3 minutes the true airspeed stays above the 1-g stall speed,
     # the stall equivalent airspeed scaled to true airspeed by the density ratio.
     envelope = envelope_for("c172p")
     aircraft = JSBSimAircraft("a", airspeed_mps=envelope.min_airspeed_mps)
@@ -132,7 +132,7 @@ def test_severe_turbulence_at_the_lowest_airspeed_neither_stalls_nor_crashes(see
         turned_rad += s.turn_rate_rps * 0.05
     assert lowest_mps > stall_tas_mps
     assert lowest_height_m > 100.0  # 300 m commanded: vertical gusts of 6 m/s RMS cost height, not the aircraft
-    # The raised bank reference keeps the turn to about 1.05 g (Ve / (1.1 Vs + margin))^2:
+    # The raised bank reference keeps the turn to about 1.1 g (Ve / (1.1 Vs + margin))^2:
     # still a steady turn, more than one circle in the 3 minutes, and no drift when straight.
     if turning:
         assert turned_rad > 2.0 * math.pi
