@@ -141,7 +141,6 @@ def _sitl(args: argparse.Namespace) -> int:
         home_alt_m=mission.home_point.alt_m,
         out_dir=Path(args.out) if args.out else None,
         start_modes=tuple(v.mode for v in mission.vehicles),
-        wind_ne_mps=mission.wind_ne_mps,
     )
     vehicles = build_vehicles(mission)
     try:

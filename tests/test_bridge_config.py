@@ -15,7 +15,7 @@ def test_defaults():
     assert config.tick_s == 0.05 and config.n_ticks == 1200
     assert config.out_dir is None
     assert config.failsafe_timeout_s == 3.0  # ArduPlane's GUIDED_TIMEOUT default
-    assert config.start_modes == () and config.wind_ne_mps == (0.0, 0.0)
+    assert config.start_modes == ()
 
 
 def test_duration_that_is_not_a_whole_number_of_ticks_rounds_up():
@@ -48,8 +48,6 @@ def test_duration_that_is_not_a_whole_number_of_ticks_rounds_up():
         ({"message_rates_hz": (("BATTERY_STATUS", 1.0),)}, "BATTERY_STATUS"),
         ({"start_modes": ("AUTO",)}, "start_modes"),
         ({"start_modes": ("guided",)}, "start_modes"),
-        ({"wind_ne_mps": (1.0, float("nan"))}, "wind_ne_mps"),
-        ({"wind_ne_mps": (1.0,)}, "wind_ne_mps"),
     ],
 )
 def test_invalid_configs(overrides, message):
@@ -59,11 +57,11 @@ def test_invalid_configs(overrides, message):
 
 def test_values_are_normalised():
     config = BridgeConfig(duration_s=1.0, outputs=[["localhost", 14550]], out_dir="runs/x",
-                          message_rates_hz={"ATTITUDE": 5.0}, start_modes=["RTL"], wind_ne_mps=[1, 2])
+                          message_rates_hz={"ATTITUDE": 5.0}, start_modes=["RTL"])
     assert config.outputs == (("localhost", 14550),)
     assert config.out_dir == Path("runs/x")
     assert config.message_rates_hz == (("ATTITUDE", 5.0),)
-    assert config.start_modes == ("RTL",) and config.wind_ne_mps == (1.0, 2.0)
+    assert config.start_modes == ("RTL",)
 
 
 def make(vehicles, **overrides):

@@ -39,8 +39,6 @@ class BridgeConfig:
     0 turns a stream off.
     start_modes: each vehicle's flight mode at the start ("LOITER", "GUIDED", "CIRCLE"
     or "RTL"), in vehicle order; empty: LOITER for every vehicle.
-    wind_ne_mps: the mission's steady wind (north, east), m/s, checked but no longer read:
-    WIND reports each vehicle's own wind (its state), which its builder set.
     """
 
     duration_s: float
@@ -61,7 +59,6 @@ class BridgeConfig:
     out_dir: Path | None = None
     message_rates_hz: tuple[tuple[str, float], ...] = ()
     start_modes: tuple[str, ...] = ()
-    wind_ne_mps: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:
@@ -102,15 +99,11 @@ class BridgeConfig:
                 mode_named(mode)
             except ValueError as error:
                 raise ValueError(f"BridgeConfig.start_modes: {error}") from None
-        wind = tuple(float(w) for w in self.wind_ne_mps)
-        if len(wind) != 2 or not all(math.isfinite(w) for w in wind):
-            raise ValueError(f"BridgeConfig.wind_ne_mps must be two finite numbers, got {self.wind_ne_mps!r}")
         # Frozen: the normalised values are set once, here.
         object.__setattr__(self, "clock", clock)
         object.__setattr__(self, "outputs", outputs)
         object.__setattr__(self, "message_rates_hz", tuple(rates.items()))
         object.__setattr__(self, "start_modes", modes)
-        object.__setattr__(self, "wind_ne_mps", wind)
         if self.out_dir is not None:
             object.__setattr__(self, "out_dir", Path(self.out_dir))
 
