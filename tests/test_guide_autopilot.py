@@ -39,7 +39,7 @@ def test_startup_reads_parameters_asks_for_streams_and_switches_to_guided(tmp_pa
         intervals = {(int(m.param1), m.param2) for _, m in fake.sent("COMMAND_LONG", sid)
                      if m.command == apm.MAV_CMD_SET_MESSAGE_INTERVAL}
         assert intervals == {(apm.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 1e6 / hz), (apm.MAVLINK_MSG_ID_ATTITUDE, 1e6 / hz),
-                             (apm.MAVLINK_MSG_ID_VFR_HUD, 1e6 / hz)}
+                             (apm.MAVLINK_MSG_ID_VFR_HUD, 1e6 / hz), (apm.MAVLINK_MSG_ID_WIND, 1e6 / hz)}
         modes = [(k, m) for k, m in fake.sent("COMMAND_LONG", sid) if m.command == apm.MAV_CMD_DO_SET_MODE]
         assert len(modes) == 1
         (mode_tick, mode), = modes

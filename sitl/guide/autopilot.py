@@ -123,7 +123,8 @@ class AutopilotSession:
     """The handshake and mode watch of aircraft ``name`` (MAVLink system ``system_id``).
 
     mav: the guidance's encoder (its system, component and sequence). stream_rates_hz: the
-    message ids the guidance reads and the rate it asks for each.
+    message ids the guidance reads and the rate it asks for each. optional_rates_hz: ids it
+    asks for the same way but does not wait for (nor asks again by stream group).
     """
 
     def __init__(
@@ -133,11 +134,13 @@ class AutopilotSession:
         mav: mavlink.MAVLink,
         stream_rates_hz: Mapping[int, float],
         timing: Timing = Timing(),
+        optional_rates_hz: Mapping[int, float] | None = None,
     ) -> None:
         self.name = name
         self.system_id = system_id
         self._mav = mav
         self._rates_hz = dict(stream_rates_hz)
+        self._optional_hz = {k: v for k, v in (optional_rates_hz or {}).items() if k not in self._rates_hz}
         self.timing = timing
         self.phase = Phase.HEARTBEAT
         self.dialect: OutputDialect | None = None
@@ -289,7 +292,7 @@ class AutopilotSession:
             self._last_request_s = now_s
             packets += [self.dialect.read_parameter(self._mav, self.target, n) for q in missing for n, _ in q.names]
             if not self._streams_asked:  # always once: streams that already flow may be too slow
-                packets += self.dialect.request_streams(self._mav, self.target, self._rates_hz)
+                packets += self.dialect.request_streams(self._mav, self.target, self._rates_hz | self._optional_hz)
             elif streams:  # still silent after a retry: ask the older way too
                 packets += self.dialect.request_streams_fallback(self._mav, self.target, self._rates_hz)
             self._streams_asked += 1

@@ -1,8 +1,9 @@
 """The guidance process: a MAVLink client with one agent per follower.
 
 For each aircraft it runs a session with the autopilot (:mod:`sitl.guide.autopilot`:
-heartbeat, parameters, streams, GUIDED), reads its LOCAL_POSITION_NED, ATTITUDE and
-VFR_HUD (:mod:`sitl.guide.telemetry`), computes (v, omega) for every follower from its
+heartbeat, parameters, streams, GUIDED), reads its LOCAL_POSITION_NED, ATTITUDE, VFR_HUD
+and WIND (:mod:`sitl.guide.telemetry`: the wind, from WIND or estimated, and the air-relative
+track it gives as the unicycle's heading), computes (v, omega) for every follower from its
 own and its parent's telemetry only (Theorem 2 is distributed), flies the root from the
 mission's profile (or integrates a virtual root), and sends what the autopilot accepts
 (:mod:`sitl.guide.commands`, :mod:`sitl.guide.arduplane`): a roll-only SET_ATTITUDE_TARGET
@@ -32,12 +33,13 @@ from typing import Any
 from guidance.controller import FormationController, VirtualLeader
 from guidance.formation import Motion
 from guidance.root import RootHeadingHold
+from guidance.wind import mean_wind
 from sitl.bridge.clock import LOCKSTEP_SPIN_S, Clock
 from sitl.guide.autopilot import AutopilotSession, HandshakeError, Phase, Timing
 from sitl.guide.commands import AircraftOutput, AirspeedRule
 from sitl.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_link, plan_connections, wait_any
 from sitl.guide.recorder import GuideRecorder, GuideResult, tally
-from sitl.guide.telemetry import STREAMS, AircraftTelemetry
+from sitl.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, AircraftTelemetry, WindSource
 from sitl.mission.load import Mission
 from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
 from sitl.wire.framing import framer
@@ -55,8 +57,8 @@ _ID_TIMESYNC = mavlink.MAVLINK_MSG_ID_TIMESYNC
 _ID_STATUSTEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT
 #: What the guidance decodes; the rest of each datagram is stepped over undecoded.
 _WANTED = frozenset((
-    *STREAMS, _ID_TIMESYNC, _ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_PARAM_VALUE,
-    mavlink.MAVLINK_MSG_ID_COMMAND_ACK,
+    *STREAMS, *OPTIONAL_STREAMS, _ID_TIMESYNC, _ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_HEARTBEAT,
+    mavlink.MAVLINK_MSG_ID_PARAM_VALUE, mavlink.MAVLINK_MSG_ID_COMMAND_ACK,
 ))
 _Link = FastUdpLink | PymavlinkLink
 
@@ -103,7 +105,8 @@ class _Aircraft:
 
 class GuidanceClient:
     """Flies ``mission`` through the links ``connect`` names: a :class:`ConnectPlan`, one
-    connection string for every aircraft, or ``--connect`` values (``NAME=URL`` for one)."""
+    connection string for every aircraft, or ``--connect`` values (``NAME=URL`` for one).
+    wind_source: where each aircraft's wind comes from (:class:`WindSource`)."""
 
     def __init__(
         self,
@@ -114,6 +117,7 @@ class GuidanceClient:
         mutes: tuple[Mute, ...] = (),
         airspeed_rule: AirspeedRule | None = None,
         timing: Timing | None = None,
+        wind_source: WindSource = WindSource.AUTO,
     ) -> None:
         self.mission = mission
         names = [v.name for v in mission.vehicles]
@@ -129,13 +133,16 @@ class GuidanceClient:
         self._controller = FormationController(mission.formation)
         self._root = mission.tree.root.name
         self._root_hold = RootHeadingHold(mission.formation.profile, mission.formation.gains)
-        self._leader = VirtualLeader(mission.formation.profile, mission.virtual_root) if mission.virtual_root else None
+        self._leader = (VirtualLeader(mission.formation.profile, mission.virtual_root, mission.leader_frame)
+                        if mission.virtual_root else None)
         self._mav = mavlink.MAVLink(None, srcSystem=GUIDANCE_SYSTEM_ID, srcComponent=GUIDANCE_COMPONENT_ID)
         rates = dict.fromkeys(STREAMS, mission.rates.telemetry_hz)
+        optional = dict.fromkeys(OPTIONAL_STREAMS, mission.rates.telemetry_hz)
+        fresh_s = max(WIND_FRESH_S, 3.0 / mission.rates.telemetry_hz)  # a few missed WINDs are not stale
         self._aircraft = {
             name: _Aircraft(name, self.plan.link_of[name],
-                            AutopilotSession(name, mission.system_id(name), self._mav, rates, timing),
-                            AircraftTelemetry())
+                            AutopilotSession(name, mission.system_id(name), self._mav, rates, timing, optional),
+                            AircraftTelemetry(source=wind_source, wind_fresh_s=fresh_s))
             for name in names
         }
         self._by_system = {(a.link, a.session.system_id): a for a in self._aircraft.values()}
@@ -242,7 +249,8 @@ class GuidanceClient:
             if motion is not None:
                 motions[name] = motion
         if self._leader is not None:
-            self._leader.advance_to(max(time_s, self._leader.time_s))
+            wind = mean_wind(m.wind_ne_mps for m in motions.values())  # the flown aircraft's
+            self._leader.advance_to(max(time_s, self._leader.time_s), wind)
             motions[self._root] = self._leader.motion()
         commands = self._controller.commands(time_s, motions)
         root = self._aircraft.get(self._root)
@@ -263,7 +271,8 @@ class GuidanceClient:
             packets = session.dialect.tick(self._mav, session.target, time_boot_ms, tick.setpoint)
             session.expect(packets, time_s)
             out[flown.link] += [p.data for p in packets]
-        self._recorder.record(time_s, motions, commands, sent, self._leader)
+        observations = {name: a.telemetry.observation for name, a in self._aircraft.items() if name in motions}
+        self._recorder.record(time_s, motions, commands, sent, self._leader, observations)
         self.result.ticks += 1
         self.result.sim_time_s = time_s
         self._last_tick_s = time_s

@@ -15,13 +15,18 @@ from guidance.formation import Motion
 from sitl.bridge.clock import tick_count
 from sitl.guide.autopilot import AutopilotSession
 from sitl.guide.commands import AircraftOutput
+from sitl.guide.telemetry import WindObservation
 from sitl.mission.load import Mission
 
 _COLUMNS = (
     "commanded_airspeed_mps", "commanded_turn_rate_rps", "commanded_bank_rad", "sent_airspeed_mps",
     "measured_airspeed_mps", "measured_turn_rate_rps", "target_north_m", "target_east_m",
     "target_heading_rad", "target_speed_mps", "root_north_m", "root_east_m", "root_heading_rad",
+    "used_wind_north_mps", "used_wind_east_mps", "estimated_wind_north_mps", "estimated_wind_east_mps",
+    "measured_track_rad", "measured_yaw_rad",
 )
+#: ``wind_source`` where a vehicle was not seen (else :class:`sitl.guide.telemetry.WindUsed`).
+UNSEEN_SOURCE = -1
 
 
 @dataclass
@@ -65,7 +70,12 @@ class GuideRecorder:
     airspeed command in force, the last GUIDED_CHANGE_SPEED sent (both NaN where nothing
     was sent: before an aircraft took commands, after it was released, while muted).
     measured_airspeed_mps, measured_turn_rate_rps: the (v, omega) the law was given for each
-    vehicle: its VFR_HUD airspeed and its track-rate estimate (a virtual root's profile)."""
+    vehicle: its VFR_HUD airspeed and its track-rate estimate (a virtual root's profile).
+    Per flown aircraft, from the sample its motion came from: used_wind_*_mps, the wind it
+    was flown with (m/s toward north and east), and wind_source where it came from (int8:
+    0 none, 1 WIND message, 2 estimate, -1 unseen); estimated_wind_*_mps, the estimate
+    (NaN before one); measured_track_rad, the air-relative track (the heading given to the
+    law); measured_yaw_rad, ATTITUDE's yaw. NaN where not seen."""
 
     def __init__(self, mission: Mission) -> None:
         self.names = mission.tree.names
@@ -75,6 +85,7 @@ class GuideRecorder:
         self.time_s = np.arange(n) / mission.rates.guidance_hz
         self.seen = np.zeros(n, dtype=bool)
         self.arrays = {key: np.full(shape, np.nan) for key in _COLUMNS}
+        self.wind_source = np.full(shape, UNSEEN_SOURCE, dtype=np.int8)
 
     def record(
         self,
@@ -83,15 +94,20 @@ class GuideRecorder:
         commands: Mapping[str, GuidanceCommand],
         sent: Mapping[str, tuple[float, float]],
         leader: VirtualLeader | None,
+        observations: Mapping[str, WindObservation | None] | None = None,
     ) -> None:
         """Row round(time_s * guidance_hz): the motions the law was given, its ``commands``,
-        and per aircraft commanded the (bank, airspeed in force) sent; times past the end are dropped."""
+        per aircraft commanded the (bank, airspeed in force) sent, and per aircraft seen the
+        wind and track of its sample (``observations``); times past the end are dropped."""
         k = int(round(time_s * self.guidance_hz))
         if not 0 <= k < len(self.time_s):
             return
         self.seen[k] = True
         a = self.arrays
         for n, name in enumerate(self.names):
+            observation = (observations or {}).get(name)
+            if observation is not None:
+                self._observe(k, n, observation)
             if name in sent:
                 a["commanded_bank_rad"][k, n], a["sent_airspeed_mps"][k, n] = sent[name]
             motion = motions.get(name)
@@ -112,9 +128,19 @@ class GuideRecorder:
             a["root_north_m"][k, 0], a["root_east_m"][k, 0] = leader.pose.x_m, leader.pose.y_m
             a["root_heading_rad"][k, 0] = leader.pose.theta_rad
 
+    def _observe(self, k: int, n: int, observation: WindObservation) -> None:
+        a = self.arrays
+        a["used_wind_north_mps"][k, n], a["used_wind_east_mps"][k, n] = observation.wind_ne_mps
+        if observation.estimate_ne_mps is not None:
+            a["estimated_wind_north_mps"][k, n], a["estimated_wind_east_mps"][k, n] = observation.estimate_ne_mps
+        a["measured_track_rad"][k, n] = observation.track_rad
+        a["measured_yaw_rad"][k, n] = observation.yaw_rad
+        self.wind_source[k, n] = int(observation.used)
+
     def save(self, path: Path) -> None:
         columns: dict[str, Any] = {
             "time_s": self.time_s, "names": np.array(self.names), "seen": self.seen, **self.arrays,
+            "wind_source": self.wind_source,
         }
         np.savez(path, **columns)
 

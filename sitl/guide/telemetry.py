@@ -1,66 +1,169 @@
 """What the guidance reads of one aircraft, and the :class:`Motion` it makes of it.
 
-Position from LOCAL_POSITION_NED (float metres about home), heading from ATTITUDE.yaw,
-airspeed from VFR_HUD, and the turn rate from the measured track: the direction of
-LOCAL_POSITION_NED's velocity over time, each sample stamped with its time_boot_ms
-(:class:`guidance.track.TrackRateEstimator`). ATTITUDE's yawspeed is the body rate r,
-about psi' cos(phi), not the turn rate of eq. (1), so it is not read.
+Position from LOCAL_POSITION_NED (float metres about home), airspeed from VFR_HUD, the wind
+from WIND or estimated (:class:`WindSource`), and as heading the air-relative track angle:
+the direction of LOCAL_POSITION_NED's ground velocity less the wind
+(:func:`guidance.wind.air_track_rad`), the heading of the unicycle the aircraft is. The turn
+rate is that track's rate, each sample stamped with its time_boot_ms
+(:class:`guidance.track.TrackRateEstimator`). ATTITUDE's yaw differs from the track by the
+sideslip and is only read for the wind estimate; its yawspeed is the body rate r, about
+psi' cos(phi), not the turn rate of eq. (1), so it is not read.
+
+A LOCAL_POSITION_NED sample is taken in (wind, track, estimate) when the next one comes or
+when guidance asks for the motion, whichever is first, so the ATTITUDE and VFR_HUD of the
+same instant have had the chance to arrive.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+from enum import IntEnum, StrEnum
 from typing import Any
 
 from guidance.formation import Motion, measured_motion
 from guidance.track import TrackRateEstimator
+from guidance.wind import WindEstimator, air_track_rad, wind_from_message
 from sitl.wire.dialect import mavlink
 
 ID_LOCAL = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
 ID_ATTITUDE = mavlink.MAVLINK_MSG_ID_ATTITUDE
 ID_VFR = mavlink.MAVLINK_MSG_ID_VFR_HUD
-#: The streams the guidance reads, and so asks each autopilot for.
+ID_WIND = mavlink.MAVLINK_MSG_ID_WIND
+#: The streams the guidance needs, and so asks each autopilot for and waits for.
 STREAMS = (ID_LOCAL, ID_ATTITUDE, ID_VFR)
+#: Streams asked for but not waited for: without WIND the wind is estimated.
+OPTIONAL_STREAMS = (ID_WIND,)
 #: Window of the track-rate estimate, s: long enough that float32 velocities give a turn
 #: rate good to about 1e-7 rad/s on the paper's unicycles, short enough (half of it is the
 #: lag) to follow an aircraft's turn reversals (see docs/mavlink.md).
 TRACK_RATE_WINDOW_S = 0.5
+#: A WIND message older than this (s of the aircraft's time) is stale.
+WIND_FRESH_S = 2.0
+
+
+class WindSource(StrEnum):
+    """Where an aircraft's wind comes from: ``auto`` (the WIND message while it is fresh,
+    else the estimate, else none), ``message``, ``estimate``, or ``none`` (calm: the heading
+    is the course over ground)."""
+
+    AUTO = "auto"
+    MESSAGE = "message"
+    ESTIMATE = "estimate"
+    NONE = "none"
+
+
+class WindUsed(IntEnum):
+    """The wind a sample was flown with (guidance.npz's ``wind_source``)."""
+
+    NONE = 0
+    MESSAGE = 1
+    ESTIMATE = 2
+
+
+@dataclass(frozen=True)
+class WindObservation:
+    """One sample as the guidance took it: the wind used (m/s) and where it came from, the
+    estimate (None before one), the air-relative track and the yaw, rad."""
+
+    used: WindUsed
+    wind_ne_mps: tuple[float, float]
+    estimate_ne_mps: tuple[float, float] | None
+    track_rad: float
+    yaw_rad: float
 
 
 class AircraftTelemetry:
-    """The newest LOCAL_POSITION_NED, ATTITUDE and VFR_HUD of one system, and its track rate."""
+    """The newest LOCAL_POSITION_NED, ATTITUDE, VFR_HUD and WIND of one system, its wind and
+    its air-relative track and track rate."""
 
-    __slots__ = ("attitude", "local", "track", "vfr")
+    __slots__ = ("_message_wind", "_pending", "_wind_time_s", "attitude", "estimator", "local", "observation",
+                 "source", "track", "vfr", "wind_fresh_s")
 
-    def __init__(self, track_window_s: float = TRACK_RATE_WINDOW_S) -> None:
+    def __init__(
+        self,
+        track_window_s: float = TRACK_RATE_WINDOW_S,
+        source: WindSource = WindSource.AUTO,
+        wind_fresh_s: float = WIND_FRESH_S,
+        estimator: WindEstimator | None = None,
+    ) -> None:
         # pymavlink's messages carry no types
         self.local: Any = None
         self.attitude: Any = None
         self.vfr: Any = None
         self.track = TrackRateEstimator(track_window_s)
+        self.source = WindSource(source)
+        self.wind_fresh_s = wind_fresh_s
+        self.estimator = estimator or WindEstimator()
+        self.observation: WindObservation | None = None
+        self._message_wind: tuple[float, float] | None = None
+        self._wind_time_s = -math.inf
+        self._pending = False
 
     def on_message(self, message: Any, msg_id: int) -> bool:
         """Keep ``message`` if it is one of the streams read; returns whether it was."""
         if msg_id == ID_LOCAL:
             if self.local is None or message.time_boot_ms != self.local.time_boot_ms:
-                self.track.update(message.time_boot_ms / 1000.0, message.vx, message.vy)
+                self._take_sample()
+                self._pending = True
             self.local = message
         elif msg_id == ID_ATTITUDE:
             self.attitude = message
         elif msg_id == ID_VFR:
             self.vfr = message
+        elif msg_id == ID_WIND:
+            try:
+                self._message_wind = wind_from_message(message.direction, message.speed)
+            except ValueError:
+                return True  # a bad WIND is no wind: it goes stale
+            self._wind_time_s = self._latest_time_s()
         else:
             return False
         return True
 
     def motion(self) -> Motion | None:
-        """The aircraft as guidance sees it, once every stream has arrived (None before)."""
-        if self.local is None or self.attitude is None or self.vfr is None:
+        """The aircraft as guidance sees it, once LOCAL_POSITION_NED, ATTITUDE and VFR_HUD
+        have arrived (None before): its air-relative track, position, airspeed, track rate
+        and the wind it flies in."""
+        self._take_sample()
+        if self.local is None or self.vfr is None or self.observation is None:
             return None
         return measured_motion(
-            self.attitude.yaw,
+            self.observation.track_rad,
             self.local.x,
             self.local.y,
             self.vfr.airspeed,
             self.track.turn_rate_rps,
             sample_time_s=self.local.time_boot_ms / 1000.0,
+            wind_ne_mps=self.observation.wind_ne_mps,
         )
+
+    def wind(self, time_s: float) -> tuple[WindUsed, tuple[float, float]]:
+        """The wind to fly with at ``time_s`` (s of the aircraft's time) under ``source``."""
+        fresh = self._message_wind is not None and time_s - self._wind_time_s <= self.wind_fresh_s
+        estimate = self.estimator.wind_ne_mps
+        if self.source in (WindSource.AUTO, WindSource.MESSAGE) and fresh:
+            assert self._message_wind is not None
+            return WindUsed.MESSAGE, self._message_wind
+        if self.source in (WindSource.AUTO, WindSource.ESTIMATE) and estimate is not None:
+            return WindUsed.ESTIMATE, estimate
+        return WindUsed.NONE, (0.0, 0.0)
+
+    def _latest_time_s(self) -> float:
+        times = [m.time_boot_ms / 1000.0 for m in (self.local, self.attitude) if m is not None]
+        return max(times, default=-math.inf)
+
+    def _take_sample(self) -> None:
+        """Take the pending LOCAL_POSITION_NED in: feed the estimator, pick the wind, and
+        add the air velocity's direction to the track rate."""
+        if not self._pending or self.attitude is None or self.vfr is None:
+            return
+        self._pending = False
+        local, attitude = self.local, self.attitude
+        time_s = local.time_boot_ms / 1000.0
+        velocity = (float(local.vx), float(local.vy))
+        estimate = self.estimator.update(time_s, velocity, float(self.vfr.airspeed), attitude.yaw, attitude.pitch)
+        used, wind = self.wind(time_s)
+        self.track.update(time_s, velocity[0] - wind[0], velocity[1] - wind[1])
+        self.observation = WindObservation(used, wind, estimate, air_track_rad(velocity, wind), float(attitude.yaw))
+

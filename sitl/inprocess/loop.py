@@ -14,22 +14,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from aircraft.vehicle import Vehicle, VehicleCommand, VehicleState
-from guidance.controller import FormationController, FormationSpec, GuidanceCommand, VirtualLeader
+from guidance.controller import FormationController, FormationSpec, GuidanceCommand, LeaderFrame, VirtualLeader
 from guidance.formation import Motion, measured_motion
 from guidance.se2 import Pose
+from guidance.wind import mean_wind
 from sitl.bridge.clock import tick_count
 
 
 def motion_of(state: VehicleState, with_velocity: bool = False) -> Motion:
-    """What guidance sees of a vehicle: pose, airspeed and air-relative turn rate. The
+    """What guidance sees of a vehicle, as the MAVLink guidance does: its air-relative
+    track as heading, position, airspeed, air-relative turn rate and the wind at it. The
     state is the vehicle's at the tick itself, so its rates are sampled at the tick's time."""
     return measured_motion(
-        state.heading_rad,
+        state.track_rad,
         state.north_m,
         state.east_m,
         state.airspeed_mps,
         state.turn_rate_rps,
         velocity_ne_mps=(state.velocity_north_mps, state.velocity_east_mps) if with_velocity else None,
+        wind_ne_mps=(state.wind_north_mps, state.wind_east_mps),
     )
 
 
@@ -81,9 +84,10 @@ def _observe(
     """Every member's motion at tick ``k``, recorded in row ``k`` of ``rec``."""
     motions = {}
     root = rec.names[0]
+    wind = mean_wind((v.state.wind_north_mps, v.state.wind_east_mps) for v in vehicles.values())
     for n, name in enumerate(rec.names):
         if leader is not None and name == root:
-            leader.advance_to(float(rec.time_s[k]))
+            leader.advance_to(float(rec.time_s[k]), wind)
             motion = leader.motion()
             speed, turn = motion.speed_mps, motion.turn_rate_rps
         else:
@@ -119,19 +123,21 @@ def simulate(
     guidance_dt_s: float,
     virtual_root: Pose | None = None,
     measured_velocity: bool = False,
+    leader_frame: LeaderFrame = LeaderFrame.GROUND,
 ) -> SimulationRecord:
     """Fly ``spec`` for ``duration_s``.
 
     vehicles: one per flown member. A root missing from ``vehicles`` is virtual and
     starts at ``virtual_root``. measured_velocity: give the tracker each follower's
-    measured ground velocity for u' instead of the kinematic v R e1.
+    measured ground velocity for u' instead of the kinematic v R e1. leader_frame: where a
+    virtual root moves; in the air it drifts with the mean of the vehicles' winds.
     """
     tree = spec.tree
     leader = None
     if tree.root.name not in vehicles:
         if virtual_root is None:
             raise ValueError(f"root {tree.root.name!r} has no vehicle, so it needs a virtual_root start pose")
-        leader = VirtualLeader(spec.profile, virtual_root)
+        leader = VirtualLeader(spec.profile, virtual_root, leader_frame)
     missing = [m.name for m in tree.followers if m.name not in vehicles]
     if missing:
         raise ValueError(f"followers without a vehicle: {', '.join(missing)}")
