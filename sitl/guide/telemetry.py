@@ -78,7 +78,7 @@ class AircraftTelemetry:
     its air-relative track and track rate."""
 
     __slots__ = ("_message_wind", "_pending", "_wind_time_s", "attitude", "estimator", "local", "observation",
-                 "source", "track", "vfr", "wind_fresh_s")
+                 "source", "track", "vfr", "wind_fresh_s", "with_velocity")
 
     def __init__(
         self,
@@ -86,6 +86,7 @@ class AircraftTelemetry:
         source: WindSource = WindSource.AUTO,
         wind_fresh_s: float = WIND_FRESH_S,
         estimator: WindEstimator | None = None,
+        with_velocity: bool = False,
     ) -> None:
         # pymavlink's messages carry no types
         self.local: Any = None
@@ -99,6 +100,7 @@ class AircraftTelemetry:
         self._message_wind: tuple[float, float] | None = None
         self._wind_time_s = -math.inf
         self._pending = False
+        self.with_velocity = with_velocity
 
     def on_message(self, message: Any, msg_id: int) -> bool:
         """Keep ``message`` if it is one of the streams read; returns whether it was."""
@@ -135,6 +137,7 @@ class AircraftTelemetry:
             self.vfr.airspeed,
             self.track.turn_rate_rps,
             sample_time_s=self.local.time_boot_ms / 1000.0,
+            velocity_ne_mps=(float(self.local.vx), float(self.local.vy)) if self.with_velocity else None,
             wind_ne_mps=self.observation.wind_ne_mps,
         )
 

@@ -1,0 +1,154 @@
+"""The guidance's wind: WIND, the estimate or none (sitl.guide.telemetry.WindSource), the
+air-relative track it gives as heading, and what guidance.npz records of it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from aircraft.unicycle import Unicycle
+from guidance.wind import air_track_rad
+from sitl.guide.recorder import UNSEEN_SOURCE, GuideRecorder
+from sitl.guide.telemetry import AircraftTelemetry, WindObservation, WindSource, WindUsed
+from sitl.inprocess.loop import motion_of
+from sitl.mission.load import load_mission
+from sitl.wire.dialect import mavlink
+from tests.helpers import quick_mission
+
+AIRSPEED_MPS = 40.0
+TURN_RATE_RPS = 0.1
+TRUE_WIND = (2.0, 8.0)
+#: What WIND says: (3, 4) m/s toward north and east is 5 m/s from atan2(-4, -3)
+MESSAGE_WIND = (3.0, 4.0)
+SIDESLIP_RAD = math.radians(1.0)
+
+
+def wind_message(wind_ne_mps):
+    return mavlink.MAVLink_wind_message(
+        math.degrees(math.atan2(-wind_ne_mps[1], -wind_ne_mps[0])), math.hypot(*wind_ne_mps), 0.0)
+
+
+def feed(telemetry, t_ms, with_wind=True, wind=MESSAGE_WIND):
+    """One sample of an aircraft turning at TURN_RATE_RPS through air moving at TRUE_WIND,
+    its nose SIDESLIP_RAD off its air track; returns the true air track, rad."""
+    chi = TURN_RATE_RPS * t_ms / 1000.0
+    vn = AIRSPEED_MPS * math.cos(chi) + TRUE_WIND[0]
+    ve = AIRSPEED_MPS * math.sin(chi) + TRUE_WIND[1]
+    telemetry.on_message(mavlink.MAVLink_local_position_ned_message(t_ms, 10.0, 20.0, -300.0, vn, ve, 0.0),
+                         mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
+    telemetry.on_message(mavlink.MAVLink_attitude_message(t_ms, 0.3, 0.0, chi - SIDESLIP_RAD, 0.0, 0.0, 0.0),
+                         mavlink.MAVLINK_MSG_ID_ATTITUDE)
+    telemetry.on_message(mavlink.MAVLink_vfr_hud_message(AIRSPEED_MPS, math.hypot(vn, ve), 0, 50, 300.0, 0.0),
+                         mavlink.MAVLINK_MSG_ID_VFR_HUD)
+    if with_wind:
+        telemetry.on_message(wind_message(wind), mavlink.MAVLINK_MSG_ID_WIND)
+    return chi
+
+
+def test_fresh_wind_message_gives_the_heading_and_the_air_tracks_rate():
+    telemetry = AircraftTelemetry(source=WindSource.AUTO)
+    for k in range(20):
+        chi = feed(telemetry, 100 * k, wind=TRUE_WIND)
+    motion = telemetry.motion()
+    assert motion is not None and telemetry.observation is not None
+    assert telemetry.observation.used is WindUsed.MESSAGE
+    assert motion.wind_ne_mps == pytest.approx(TRUE_WIND)
+    assert motion.heading_rad == pytest.approx(chi, abs=1e-12)  # the air track, not the yaw
+    assert telemetry.observation.yaw_rad == pytest.approx(chi - SIDESLIP_RAD)
+    # the air track turns at the commanded rate; the course over ground does not (in wind)
+    assert motion.turn_rate_rps == pytest.approx(TURN_RATE_RPS, rel=1e-9)
+
+
+def test_without_wind_message_auto_uses_the_estimate_with_its_sideslip_bias():
+    telemetry = AircraftTelemetry(source=WindSource.AUTO)
+    for k in range(20):
+        feed(telemetry, 100 * k, with_wind=False)
+    motion = telemetry.motion()
+    assert motion is not None and telemetry.observation is not None
+    assert telemetry.observation.used is WindUsed.ESTIMATE
+    # the nose is 1 degree off the track: the estimate is off by about V beta = 0.70 m/s
+    error = math.hypot(motion.wind_ne_mps[0] - TRUE_WIND[0], motion.wind_ne_mps[1] - TRUE_WIND[1])
+    assert error == pytest.approx(AIRSPEED_MPS * SIDESLIP_RAD, rel=0.01)
+
+
+def test_a_stale_wind_message_falls_back_to_the_estimate():
+    telemetry = AircraftTelemetry(source=WindSource.AUTO, wind_fresh_s=1.0)
+    feed(telemetry, 0)
+    assert telemetry.motion() is not None
+    assert telemetry.observation.used is WindUsed.MESSAGE
+    feed(telemetry, 1000, with_wind=False)  # 1.0 s after the WIND: still fresh
+    assert telemetry.motion() is not None
+    assert telemetry.observation.used is WindUsed.MESSAGE
+    feed(telemetry, 1100, with_wind=False)
+    telemetry.motion()
+    assert telemetry.observation.used is WindUsed.ESTIMATE
+    assert telemetry.observation.estimate_ne_mps is not None
+
+
+@pytest.mark.parametrize(("source", "with_wind", "used"), [
+    (WindSource.MESSAGE, True, WindUsed.MESSAGE),
+    (WindSource.MESSAGE, False, WindUsed.NONE),  # no estimate in its place
+    (WindSource.ESTIMATE, True, WindUsed.ESTIMATE),  # the message is ignored
+    (WindSource.NONE, True, WindUsed.NONE),
+])
+def test_each_source_uses_what_it_says(source, with_wind, used):
+    telemetry = AircraftTelemetry(source=source)
+    for k in range(3):
+        feed(telemetry, 100 * k, with_wind=with_wind)
+    motion = telemetry.motion()
+    assert motion is not None and telemetry.observation is not None
+    assert telemetry.observation.used is used
+    expected = {WindUsed.MESSAGE: MESSAGE_WIND, WindUsed.NONE: (0.0, 0.0),
+                WindUsed.ESTIMATE: telemetry.observation.estimate_ne_mps}[used]
+    assert motion.wind_ne_mps == pytest.approx(expected)
+    local = telemetry.local
+    assert motion.heading_rad == pytest.approx(air_track_rad((local.vx, local.vy), motion.wind_ne_mps))
+    if used is WindUsed.NONE:  # calm: the course over ground
+        assert motion.heading_rad == pytest.approx(math.atan2(local.vy, local.vx))
+
+
+def test_a_bad_wind_message_is_no_wind():
+    telemetry = AircraftTelemetry(source=WindSource.MESSAGE)
+    feed(telemetry, 0, with_wind=False)
+    assert telemetry.on_message(mavlink.MAVLink_wind_message(0.0, math.nan, 0.0), mavlink.MAVLINK_MSG_ID_WIND)
+    telemetry.motion()
+    assert telemetry.observation.used is WindUsed.NONE
+
+
+def test_no_motion_before_attitude_and_airspeed():
+    telemetry = AircraftTelemetry()
+    telemetry.on_message(mavlink.MAVLink_local_position_ned_message(0, 0.0, 0.0, 0.0, 40.0, 0.0, 0.0),
+                         mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
+    assert telemetry.motion() is None and telemetry.observation is None
+
+
+def test_the_recorder_writes_the_wind_and_track_columns(tmp_path):
+    mission = load_mission(quick_mission(tmp_path, 1.0))
+    recorder = GuideRecorder(mission)
+    name = recorder.names[1]
+    seen = WindObservation(WindUsed.ESTIMATE, (1.0, 2.0), (1.5, 2.5), 0.3, 0.29)
+    calm = WindObservation(WindUsed.NONE, (0.0, 0.0), None, -0.1, -0.12)
+    recorder.record(0.0, {}, {}, {}, None, {name: seen})
+    recorder.record(1.0 / mission.rates.guidance_hz, {}, {}, {}, None, {name: calm})
+    recorder.save(tmp_path / "guidance.npz")
+    d = np.load(tmp_path / "guidance.npz")
+    assert d["wind_source"].dtype == np.int8
+    assert d["wind_source"][:2, 1].tolist() == [int(WindUsed.ESTIMATE), int(WindUsed.NONE)]
+    assert (d["wind_source"][2:, 1] == UNSEEN_SOURCE).all() and (d["wind_source"][:, 0] == UNSEEN_SOURCE).all()
+    assert (d["used_wind_north_mps"][0, 1], d["used_wind_east_mps"][0, 1]) == (1.0, 2.0)
+    assert (d["estimated_wind_north_mps"][0, 1], d["estimated_wind_east_mps"][0, 1]) == (1.5, 2.5)
+    assert np.isnan(d["estimated_wind_north_mps"][1, 1])  # no estimate yet
+    assert d["measured_track_rad"][:2, 1].tolist() == [0.3, -0.1]
+    assert d["measured_yaw_rad"][:2, 1].tolist() == [0.29, -0.12]
+    assert np.isnan(d["measured_track_rad"][:, 0]).all()
+
+
+def test_in_process_motion_is_the_air_track_and_the_wind_at_the_vehicle():
+    vehicle = Unicycle("u", 0.0, 0.0, 0.5, 20.0)
+    vehicle.set_wind(3.0, -4.0)
+    state = vehicle.state
+    motion = motion_of(state)
+    assert motion.heading_rad == state.track_rad
+    assert motion.wind_ne_mps == (3.0, -4.0)
+    assert motion.heading_rad == pytest.approx(
+        air_track_rad((state.velocity_north_mps, state.velocity_east_mps), (3.0, -4.0)))
