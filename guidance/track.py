@@ -6,7 +6,10 @@ chi = atan2(v_east, v_north) turns at the rate the formation law means, so guida
 takes omega as the slope of chi over the samples of the last ``window_s`` seconds
 (:class:`guidance.rates.RateEstimator`), with chi unwrapped so a track that crosses
 +-pi does not jump by 2 pi. Samples are stamped with the time they were measured and
-may come at irregular intervals.
+may come at irregular intervals. In wind, feed it the velocity through the air (ground
+velocity less the wind, :mod:`guidance.wind`): the unicycle's omega is the rate of the
+air-relative track, which a constant wind leaves alone but which the course over ground
+does not follow (its rate varies around a turn).
 """
 
 from __future__ import annotations
