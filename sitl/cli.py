@@ -160,6 +160,7 @@ def _guide(args: argparse.Namespace) -> int:
     from sitl.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
     from sitl.guide.client import GuidanceClient, Mute
     from sitl.guide.links import LinkError, plan_connections
+    from sitl.guide.telemetry import WindSource
 
     mission = _load(args.mission)
     try:
@@ -170,7 +171,8 @@ def _guide(args: argparse.Namespace) -> int:
         return 2
     shown = ", ".join(spec.shown for spec in plan.links)
     try:
-        client = GuidanceClient(mission, plan, Path(args.out) if args.out else None, mutes=mutes)
+        client = GuidanceClient(mission, plan, Path(args.out) if args.out else None, mutes=mutes,
+                                wind_source=WindSource(args.wind_source))
         result = client.run()
     except (HandshakeError, LinkError) as err:
         print(f"formation guide: {err}", file=sys.stderr)
@@ -180,6 +182,13 @@ def _guide(args: argparse.Namespace) -> int:
         print(f"formation guide: lost contact with {shown} {heard}", file=sys.stderr)
         return 3
     return 0
+
+
+def _add_wind_source_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--wind-source", choices=("auto", "message", "estimate", "none"), default="auto",
+                        help="each aircraft's wind: its WIND message while fresh, else an estimate from airspeed, "
+                        "yaw and ground velocity (auto, the default); only one of them; or none (calm: the "
+                        "heading is the course over ground)")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -196,7 +205,7 @@ def _run(args: argparse.Namespace) -> int:
     bar = ProgressBar(mission.duration_s)
     try:
         result = run_mission(mission, out_dir, port=args.port, mutes=tuple(args.mute), rerun=rerun,
-                             progress=bar if bar.enabled else None)
+                             progress=bar if bar.enabled else None, wind_source=args.wind_source)
     except RunError as err:
         bar.close()
         print(f"formation run: {err}", file=sys.stderr)
@@ -262,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     guide.add_argument("--out", help="folder for guidance.npz and guidance.json")
     guide.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
                        help="send nothing to NAME between START and END s of mission time (link-loss drill)")
+    _add_wind_source_flag(guide)
     guide.set_defaults(handler=_guide)
 
     run = sub.add_parser("run", help="fly a mission: bridge + guidance over MAVLink, tlogs and summary.json")
@@ -270,6 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--port", type=int, default=0, help="bridge UDP port on 127.0.0.1 (default: a free one)")
     run.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
                      help="link-loss drill: no setpoints to NAME in that window")
+    _add_wind_source_flag(run)
     _add_rerun_flags(run, "where to write the Rerun recording (default RUN_FOLDER/run.rrd)")
     run.add_argument("--no-rerun", action="store_true", help="record nothing for Rerun")
     run.set_defaults(handler=_run)

@@ -263,6 +263,9 @@ class GuidanceClient:
             flown = self._aircraft.get(name)
             if flown is None or flown.output is None or not flown.session.commandable or self._muted(name, time_s):
                 continue
+            sample = flown.telemetry.turn_sample()
+            if sample is not None:
+                flown.output.observe_turn(*sample)
             tick = flown.output.setpoint(time_s, command)
             held = flown.output.airspeed.held.value
             sent[name] = (tick.bank_rad, math.nan if held is None else held)

@@ -141,6 +141,15 @@ class AircraftTelemetry:
             wind_ne_mps=self.observation.wind_ne_mps,
         )
 
+    def turn_sample(self) -> tuple[float, float, float, float] | None:
+        """(time s, roll rad, airspeed m/s, air-track rate rad/s) of the newest sample, for
+        the bank model's turn efficiency (:class:`guidance.bank.TurnEfficiency`); None
+        before every stream has arrived."""
+        if self.local is None or self.attitude is None or self.vfr is None:
+            return None
+        return (self.local.time_boot_ms / 1000.0, float(self.attitude.roll), float(self.vfr.airspeed),
+                self.track.turn_rate_rps)
+
     def wind(self, time_s: float) -> tuple[WindUsed, tuple[float, float]]:
         """The wind to fly with at ``time_s`` (s of the aircraft's time) under ``source``."""
         fresh = self._message_wind is not None and time_s - self._wind_time_s <= self.wind_fresh_s

@@ -115,9 +115,12 @@ def run_mission(
     extra_bridge_args: tuple[str, ...] = (),
     rerun: RerunOutput | bool | None = True,
     progress: Callable[[float, float], None] | None = None,
+    wind_source: str = "auto",
 ) -> RunResult:
     """Fly ``mission`` with a bridge and a guidance process; write summary.json into ``out_dir``.
 
+    wind_source: where the guidance takes each aircraft's wind from (``formation guide
+    --wind-source``: auto, message, estimate or none).
     rerun: True (the default) records ``out_dir/run.rrd``; a :class:`RerunOutput` says
     where else to send the recording; False or None records nothing. progress: called
     with (sim_time_s, bridge_wall_s) while the run goes on (see :class:`ProgressBar`).
@@ -144,7 +147,7 @@ def run_mission(
             bound = _bound_port(bridge, port_file, out_dir / "bridge.log")
             guide = subprocess.Popen(
                 _command("guide", mission.path, "--connect", f"udpout:127.0.0.1:{bound}", "--out", str(out_dir),
-                         *mute_args),
+                         *mute_args, "--wind-source", wind_source),
                 stdout=subprocess.DEVNULL, stderr=guide_log, env=env,
             )
             processes.append(guide)
