@@ -64,13 +64,15 @@ class WindUsed(IntEnum):
 @dataclass(frozen=True)
 class WindObservation:
     """One sample as the guidance took it: the wind used (m/s) and where it came from, the
-    estimate (None before one), the air-relative track and the yaw, rad."""
+    estimate (None before one), the air-relative track and the yaw, rad, and the speed
+    through the air mass, m/s: the horizontal ground velocity less the wind."""
 
     used: WindUsed
     wind_ne_mps: tuple[float, float]
     estimate_ne_mps: tuple[float, float] | None
     track_rad: float
     yaw_rad: float
+    speed_mps: float
 
 
 class AircraftTelemetry:
@@ -134,7 +136,7 @@ class AircraftTelemetry:
             self.observation.track_rad,
             self.local.x,
             self.local.y,
-            self.vfr.airspeed,
+            self.observation.speed_mps,
             self.track.turn_rate_rps,
             sample_time_s=self.local.time_boot_ms / 1000.0,
             velocity_ne_mps=(float(self.local.vx), float(self.local.vy)) if self.with_velocity else None,
@@ -177,5 +179,7 @@ class AircraftTelemetry:
         estimate = self.estimator.update(time_s, velocity, float(self.vfr.airspeed), attitude.yaw, attitude.pitch)
         used, wind = self.wind(time_s)
         self.track.update(time_s, velocity[0] - wind[0], velocity[1] - wind[1])
-        self.observation = WindObservation(used, wind, estimate, air_track_rad(velocity, wind), float(attitude.yaw))
+        speed_mps = math.hypot(velocity[0] - wind[0], velocity[1] - wind[1])
+        self.observation = WindObservation(used, wind, estimate, air_track_rad(velocity, wind), float(attitude.yaw),
+                                           speed_mps)
 
