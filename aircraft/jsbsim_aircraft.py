@@ -236,6 +236,10 @@ class JSBSimAircraft:
             raise ValueError(f"wind must be finite, got ({north_mps!r}, {east_mps!r})")
         fdm["atmosphere/wind-north-fps"] = north_mps / FT_M
         fdm["atmosphere/wind-east-fps"] = east_mps / FT_M
+        # JSBSim turns its turbulence by the wind's azimuth, which it updates only while the
+        # north component is non-zero: a stale one (pi, after a trim's round-off) would mirror
+        # the turbulence of one aircraft against another's. Setting it resets it to 0 in calm air.
+        fdm["atmosphere/psiw-rad"] = math.atan2(east_mps, north_mps) % (2.0 * math.pi)
 
     def set_turbulence(self, level: Turbulence, seed: int) -> None:
         """Fly in JSBSim's MIL-F-8785C Dryden turbulence of ``level`` (NONE switches it off).

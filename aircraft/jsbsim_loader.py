@@ -312,9 +312,14 @@ def start_cosine_gust(fdm: jsbsim.FGFDMExec, gust: Gust) -> None:
 
 def write_stall_protection(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, margin_eas_mps: float) -> None:
     """The equivalent airspeeds of the bank reference, the airspeed floor and the low-speed
-    protection: the tuning's multiples of the stall speed, plus ``margin_eas_mps``, m/s."""
+    protection: the tuning's multiples of the stall speed, the last two plus
+    ``margin_eas_mps``, m/s. The bank reference limits the bank by the airspeed flown at
+    each instant, so a gust's dip already takes the bank down with it; raising it by the
+    turbulence margin as well kept a c172p at 37-41 m/s in moderate turbulence from
+    holding an 18 deg turn an eighth of the time."""
     stall_eas_mps = tuning.stall_equivalent_airspeed_mps
-    fdm["ap/limit/bank-reference-fps"] = (tuning.bank_stall_margin * stall_eas_mps + margin_eas_mps) / FT_M
+    # the bank reference is not raised: it already acts on the airspeed as it dips
+    fdm["ap/limit/bank-reference-fps"] = tuning.bank_stall_margin * stall_eas_mps / FT_M
     fdm["ap/limit/floor-eas-fps"] = (tuning.floor_stall_margin * stall_eas_mps + margin_eas_mps) / FT_M
     fdm["ap/limit/low-speed-eas-fps"] = (tuning.protect_stall_margin * stall_eas_mps + margin_eas_mps) / FT_M
 

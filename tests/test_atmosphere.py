@@ -83,10 +83,11 @@ def test_a_unicycle_has_no_turbulence_model():
         vehicle.set_turbulence("gale", 7)  # type: ignore[arg-type]
 
 
-def test_every_aircraft_of_a_mission_gets_its_own_seed():
+def test_independent_turbulence_gives_every_aircraft_its_own_seed_and_shared_one_seed():
     seeds = {turbulence_seed(seed, system_id) for seed in (0, 1, 2, 77) for system_id in range(1, 255)}
     assert len(seeds) == 4 * 254  # distinct for every (mission seed, system id)
     assert all(0 <= s < 2**31 for s in seeds) and 0 <= turbulence_seed(2**40, 3) < 2**31
+    assert {turbulence_seed(77, system_id, independent=False) for system_id in range(1, 255)} == {77}
 
 
 def test_the_mission_air_reaches_the_vehicles_it_hits():

@@ -15,16 +15,20 @@ from sitl.mission.schema import UNICYCLE, Mission, WindSpec
 SEEDS_PER_MISSION_SEED = 256  # above the largest MAVLink system id (254)
 
 
-def turbulence_seed(mission_seed: int, system_id: int) -> int:
-    """The turbulence seed of MAVLink system ``system_id``: mission_seed * 256 + system_id,
-    reduced into JSBSim's seed range; distinct for every aircraft of a mission."""
+def turbulence_seed(mission_seed: int, system_id: int, independent: bool = True) -> int:
+    """The turbulence seed of MAVLink system ``system_id``. Independent: mission_seed * 256
+    + system_id, reduced into JSBSim's seed range, distinct for every aircraft of a
+    mission. Shared (one turbulent air mass): the mission's seed for every aircraft, so
+    they meet the same gust sequence, each through its own airspeed's Dryden filter."""
+    if not independent:
+        return mission_seed % (MAX_SEED + 1)
     return (mission_seed * SEEDS_PER_MISSION_SEED + system_id) % (MAX_SEED + 1)
 
 
 def apply_air(vehicle: Vehicle, wind: WindSpec, system_id: int) -> None:
     """Give ``vehicle`` (MAVLink system ``system_id``) the mission's wind, turbulence and gusts."""
     vehicle.set_wind(*wind.ne_mps)
-    vehicle.set_turbulence(wind.turbulence, turbulence_seed(wind.seed, system_id))
+    vehicle.set_turbulence(wind.turbulence, turbulence_seed(wind.seed, system_id, wind.independent_turbulence))
     for mission_gust in wind.gusts:
         if mission_gust.hits(vehicle.name):
             vehicle.schedule_gust(mission_gust.gust)

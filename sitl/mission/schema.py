@@ -4,7 +4,8 @@ the keys each TOML table accepts.
     [mission]   name, description, duration_s, tolerance_m, clock ("lockstep" | "realtime"), speedup
     [rates]     physics_hz, guidance_hz, telemetry_hz (default: guidance_hz)
     [gains]     k1_mps, k2_rps, saturation ("radial" | "tanh" | "algebraic"), length_scale_m, hold_speed_mps
-    [wind]      north_mps, east_mps, turbulence ("none" | "light" | "moderate" | "severe"), seed;
+    [wind]      north_mps, east_mps, turbulence ("none" | "light" | "moderate" | "severe"), seed,
+                independent_turbulence (bool);
                 [[wind.gusts]] start_s, duration_s, north_mps, east_mps, down_mps, ramp_s,
                 vehicles (names; default every flown vehicle)
     [home]      lat_deg, lon_deg, alt_m
@@ -47,7 +48,7 @@ TOP_KEYS = {"mission", "rates", "gains", "wind", "home", "sitl", "leader", "vehi
 MISSION_KEYS = {"name", "description", "duration_s", "tolerance_m", "clock", "speedup"}
 RATE_KEYS = {"physics_hz", "guidance_hz", "telemetry_hz"}
 GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps"}
-WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "gusts"}
+WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "independent_turbulence", "gusts"}
 GUST_KEYS = {"start_s", "duration_s", "north_mps", "east_mps", "down_mps", "ramp_s", "vehicles"}
 HOME_KEYS = {"lat_deg", "lon_deg", "alt_m"}
 SITL_KEYS = {"bind", "outputs", "failsafe_timeout_s"}
@@ -125,14 +126,18 @@ class MissionGust:
 @dataclass(frozen=True)
 class WindSpec:
     """The [wind] table: the steady wind (north_mps, east_mps, the velocity of the air
-    mass, m/s), the turbulence level, the seed every vehicle's turbulence is drawn from,
-    and the discrete gusts."""
+    mass, m/s), the turbulence level, the seed the turbulence is drawn from, whether each
+    aircraft flies its own independent turbulence (``independent_turbulence``; by default
+    the formation flies through one turbulent air mass: every aircraft draws the same
+    sequence, as aircraft tens of metres apart are deep inside the turbulence's scale
+    length, 533 m above 2000 ft), and the discrete gusts."""
 
     north_mps: float = 0.0
     east_mps: float = 0.0
     turbulence: Turbulence = Turbulence.NONE
     seed: int = 1
     gusts: tuple[MissionGust, ...] = ()
+    independent_turbulence: bool = False
 
     @property
     def ne_mps(self) -> tuple[float, float]:

@@ -146,7 +146,8 @@ def read_wind(r: Reader, data: dict, duration_s: float) -> WindSpec:
     text = r.string(w, "turbulence", "wind", default=default.turbulence.value, choices=choices)
     turbulence = Turbulence(text) if text in choices else default.turbulence
     seed = r.integer(w, "seed", "wind", default=default.seed, low=0, high=MAX_SEED)
-    return WindSpec(north_mps, east_mps, turbulence, seed, _read_gusts(r, w, duration_s))
+    independent = r.boolean(w, "independent_turbulence", "wind", default=default.independent_turbulence)
+    return WindSpec(north_mps, east_mps, turbulence, seed, _read_gusts(r, w, duration_s), independent)
 
 
 def _read_gusts(r: Reader, wind: dict, duration_s: float) -> tuple[MissionGust, ...]:
