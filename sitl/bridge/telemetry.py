@@ -20,11 +20,13 @@ function it follows (ArduPlane/GCS_MAVLink_Plane.cpp, libraries/GCS_MAVLink/GCS_
   m/s field) and the distance from the loiter circle.
 - POSITION_TARGET_GLOBAL_INT (``send_position_target_global_int``): the target point
   (the loiter centre) at its altitude above sea level, MAV_FRAME_GLOBAL.
-- WIND (``GCS_MAVLINK_Plane::send_wind``): the aircraft's wind now, steady plus gust
-  without the turbulence (ArduPlane sends its EKF's estimate, which follows that slow
-  wind, not the turbulence): the direction it blows from, degrees, the length of the
-  wind vector, vertical part included, as ``wind.length()``, and the vertical part,
-  down positive (``wind.z``, NED).
+- WIND (``GCS_MAVLINK_Plane::send_wind``): the wind at the aircraft as an EKF follows it
+  (:class:`EstimatedWind`): the whole wind, steady, gust and turbulence, through a
+  first-order lag of :data:`EKF_WIND_TIME_CONSTANT_S` (ArduPlane sends its EKF's wind
+  states, a random walk fused with airspeed and GPS, which follow a change within
+  seconds and the turbulence's fast part not at all): the direction it blows from,
+  degrees, the length of the wind vector, vertical part included, as ``wind.length()``,
+  and the vertical part, down positive (``wind.z``, NED).
 - HOME_POSITION (``send_home_position``).
 - TIMESYNC, when asked for (off by default): the autopilot's own time-sync request,
   tc1 = 0, ts1 = the simulation time in ns plus the system id (``send_timesync``), from the
@@ -120,11 +122,38 @@ def _whole_degrees(angle_deg: float) -> int:
     return int(angle_deg) if math.isfinite(angle_deg) else 0
 
 
-def wind_fields(state: VehicleState) -> tuple[float, float, float]:
+#: Time constant of the wind WIND reports, s: how fast an autopilot's EKF follows the wind.
+EKF_WIND_TIME_CONSTANT_S = 3.0
+
+
+class EstimatedWind:
+    """The wind at one aircraft as an EKF follows it: its whole wind (steady, gust and the
+    horizontal turbulence) through a first-order lag of ``time_constant_s``, started at
+    the first sample and stepped at whatever intervals the samples come."""
+
+    def __init__(self, time_constant_s: float = EKF_WIND_TIME_CONSTANT_S) -> None:
+        self.time_constant_s = time_constant_s
+        self.ned_mps: tuple[float, float, float] | None = None
+        self._time_s = 0.0
+
+    def update(self, time_s: float, state: VehicleState) -> tuple[float, float, float]:
+        """Take the state at ``time_s`` (s) in; returns the filtered (north, east, down), m/s."""
+        sample = (state.wind_north_mps + state.turbulence_north_mps, state.wind_east_mps + state.turbulence_east_mps,
+                  state.wind_down_mps)
+        if self.ned_mps is None or time_s < self._time_s:
+            self.ned_mps = sample
+        else:
+            gain = 1.0 - math.exp(-(time_s - self._time_s) / self.time_constant_s)
+            self.ned_mps = tuple(w + gain * (x - w) for w, x in zip(self.ned_mps, sample, strict=True))  # type: ignore[assignment]
+        self._time_s = time_s
+        return self.ned_mps
+
+
+def wind_fields(ned_mps: tuple[float, float, float]) -> tuple[float, float, float]:
     """WIND's (direction the wind comes from, deg in [-180, 180]; speed, m/s; vertical
-    speed, m/s, down positive) from the state's wind without turbulence, as
-    ``GCS_MAVLINK_Plane::send_wind`` fills them from a NED wind vector."""
-    north, east, down = state.wind_north_mps, state.wind_east_mps, state.wind_down_mps
+    speed, m/s, down positive) from a NED wind vector, m/s, as
+    ``GCS_MAVLINK_Plane::send_wind`` fills them."""
+    north, east, down = ned_mps
     return math.degrees(math.atan2(-east, -north)), math.sqrt(north * north + east * east + down * down), down
 
 
@@ -138,6 +167,7 @@ class TelemetryEncoder:
         self.start_unix_us = start_unix_us
         self._home_lat_e7 = degrees_e7(self.home_lat_deg)
         self._home_lon_e7 = degrees_e7(self.home_lon_deg)
+        self.wind = EstimatedWind()
 
     def packets(
         self, names: list[str], time_s: float, state: VehicleState, autopilot: Autopilot, rates: BodyRates
@@ -145,6 +175,7 @@ class TelemetryEncoder:
         """Packets of the streams ``names`` at ``time_s``, in that order."""
         mav = self.mav
         time_boot_ms = int(round(time_s * 1000.0))
+        self.wind.update(time_s, state)
         out = []
         for name in names:
             if name == "LOCAL_POSITION_NED":
@@ -196,7 +227,8 @@ class TelemetryEncoder:
         if name == "HOME_POSITION":
             return pack(mav, self.home_position(time_s))
         if name == "WIND":
-            return _WIND.frame(mav, *wind_fields(state))
+            assert self.wind.ned_mps is not None  # packets() has taken this tick's state in
+            return _WIND.frame(mav, *wind_fields(self.wind.ned_mps))
         if name == "TIMESYNC":  # ArduPilot adds its system id to tell the answers to its own requests
             return _TIMESYNC.frame(mav, 0, int(round(time_s * 1e9)) + mav.srcSystem)
         if name == "POSITION_TARGET_GLOBAL_INT":
