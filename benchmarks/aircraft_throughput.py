@@ -25,8 +25,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from aircraft.jsbsim_aircraft import FT_M, JSBSimAircraft
-from aircraft.jsbsim_loader import new_fdm, trim_quietly
+from aircraft.jsbsim_aircraft import JSBSimAircraft
+from aircraft.jsbsim_loader import FT_M, new_fdm, trim_quietly
 from aircraft.vehicle import VehicleCommand
 
 PHYSICS_HZ = 120.0

@@ -75,19 +75,21 @@ class Flight:
             if m.get_type() == "VFR_HUD":
                 series["VFR_HUD"][len(series["VFR_HUD"])] = (m.airspeed,)
             elif m.get_type() == "LOCAL_POSITION_NED":
-                series["LOCAL_POSITION_NED"][m.time_boot_ms] = (m.x, m.y)
+                series["LOCAL_POSITION_NED"][m.time_boot_ms] = (m.x, m.y, m.vx, m.vy)
             else:
                 series["ATTITUDE"][m.time_boot_ms] = (m.yaw,)
         return series
 
     def pose(self, name: str, time_s: float) -> tuple[float, float, float]:
-        """(north m, east m, heading rad) of ``name`` at ``time_s`` from its tlog."""
+        """(north m, east m, heading rad) of ``name`` at ``time_s`` from its tlog; the
+        heading is the unicycle's, the air-relative track (docs/paper.md §8): in the calm air
+        these missions fly, the direction of LOCAL_POSITION_NED's ground velocity."""
         ms = int(round(time_s * 1000))
-        x, y = self.log[name]["LOCAL_POSITION_NED"][ms]
-        return x, y, self.log[name]["ATTITUDE"][ms][0]
+        x, y, vx, vy = self.log[name]["LOCAL_POSITION_NED"][ms]
+        return x, y, math.atan2(vy, vx)
 
     def relative(self, a: str, b: str, time_s: float) -> np.ndarray:
-        """b in a's body frame, [forward, right] m, from the tlogs."""
+        """b in a's frame (its heading the air-relative track), [forward, right] m, from the tlogs."""
         na, ea, ha = self.pose(a, time_s)
         nb, eb, _ = self.pose(b, time_s)
         c, s = math.cos(ha), math.sin(ha)

@@ -26,6 +26,7 @@ from arduplane_link import (
 
 from aircraft.atmosphere import Gust
 from aircraft.local_frame import DEFAULT_HOME
+from sitl.bridge.telemetry import EKF_WIND_TIME_CONSTANT_S
 
 pytestmark = pytest.mark.sitl
 
@@ -329,20 +330,32 @@ def test_wind_says_where_the_wind_comes_from(tmp_path):
         assert (m.direction, m.speed, m.speed_z) == pytest.approx((math.degrees(math.atan2(-4.0, -3.0)), 5.0, 0.0))
 
 
-def test_wind_follows_a_gust_and_leaves_out_nothing_of_it(tmp_path):
-    # send_wind from the wind vector (north, east, down) = steady + gust: direction
-    # atan2(-e, -n), speed |wind| (3-D, Vector3f::length), speed_z = down. The gust blows
-    # 4 m/s west and 2 m/s down at its peak, on top of a 3 m/s north wind.
+def test_wind_follows_a_gust_through_the_ekf_lag_and_leaves_out_nothing_of_it(tmp_path):
+    # send_wind from the wind vector (north, east, down): direction atan2(-e, -n), speed
+    # |wind| (3-D, Vector3f::length), speed_z = down. The vector is the aircraft's wind
+    # (steady + gust) through the first-order lag an EKF's wind states have
+    # (EKF_WIND_TIME_CONSTANT_S), stepped at every tick. The gust blows 4 m/s west and
+    # 2 m/s down at its peak, on top of a 3 m/s north wind.
     aircraft = unicycle()
     aircraft.set_wind(3.0, 0.0)
     gust = Gust(start_s=0.5, duration_s=2.0, north_mps=0.0, east_mps=-4.0, down_mps=2.0, ramp_s=0.5)
     aircraft.schedule_gust(gust)
     flight = fly([aircraft], tmp_path, 3.0, at({0.05: [long(INTERVAL, apm.MAVLINK_MSG_ID_WIND, 50_000)]}))
     winds = [h for h in flight.of("WIND", 1) if h.time_s >= 0.1]
-    assert len(winds) > 40 and any(gust.factor(h.time_s) == 1.0 for h in winds)
+    assert len(winds) > 40
+    gain = 1.0 - math.exp(-TICK_S / EKF_WIND_TIME_CONSTANT_S)
+    lagged, expected = np.array([3.0, 0.0, 0.0]), {}
+    for k in range(1, int(round(3.0 / TICK_S)) + 2):
+        f = gust.factor(k * TICK_S)
+        lagged = lagged + gain * (np.array([3.0, -4.0 * f, 2.0 * f]) - lagged)
+        expected[k] = lagged.copy()
+    peak = 0.0
     for h in winds:
-        f = gust.factor(h.time_s + TICK_S)  # the burst at t_k is stamped t_(k-1) (Heard)
-        north, east, down = 3.0, -4.0 * f, 2.0 * f
+        north, east, down = expected[int(round(h.time_s / TICK_S)) + 1]  # the burst at t_k is stamped t_(k-1) (Heard)
         direction_error_deg = (h.message.direction - math.degrees(math.atan2(-east, -north)) + 180.0) % 360.0 - 180.0
         assert direction_error_deg == pytest.approx(0.0, abs=1e-4)  # -180 and 180 are one direction
-        assert (h.message.speed, h.message.speed_z) == pytest.approx((math.sqrt(north**2 + east**2 + down**2), down))
+        assert (h.message.speed, h.message.speed_z) == pytest.approx((math.sqrt(north**2 + east**2 + down**2), down),
+                                                                      rel=1e-5)
+        peak = max(peak, h.message.speed_z)
+    # the lag keeps the 1.5 s peak below the gust's: 2 m/s down for 1 s, seen at 1 - e^(-1/3) and rising
+    assert 0.4 < peak < 2.0 * (1.0 - math.exp(-2.0 / EKF_WIND_TIME_CONSTANT_S))

@@ -37,24 +37,25 @@ pytestmark = [pytest.mark.sitl, pytest.mark.jsbsim]
 
 #: Each mission's steady-state quantities (the names steady_state.py gives them, in the
 #: units the names carry), measured on one lockstep run with the guidance flying each
-#: aircraft by a roll-only attitude target (bank atan(v omega / g)) and GUIDED_CHANGE_SPEED,
-#: its turn rates taken from the measured tracks, printed by
+#: aircraft by a roll-only attitude target (bank atan(v omega / (kappa g)), kappa the
+#: measured turn efficiency) and GUIDED_CHANGE_SPEED, every heading the air-relative track
+#: and every turn rate that track's measured rate, printed by
 #: ``PYTHONPATH=. python tests/steady_state.py`` from the repository root.
 MEASURED = {
-    "strict_tree_c172p": {"formation_error_m": 2.298, "pair_spread_m": 0.2079, "airspeed_mps": 0.3095,
-                          "turn_rate_rel": 0.0002292},
-    "weak_star_c172p": {"formation_error_m": 1.349, "place_m": 1.603, "place_spread_m": 2.083,
-                        "distance_spread_m": 1.778, "turn_m": 3.294},
-    "weak_tree_c172p": {"formation_error_m": 1.641, "grandchild_m": 1.224, "children_spread_m": 2.083},
-    "parallel_c172p": {"formation_error_m": 0.8115, "heading_rad": 0.00188, "place_m": 0.7474},
-    "straight_line_c172p": {"formation_error_m": 0.6363, "airspeed_mps": 0.0217, "place_m": 0.6441,
-                            "ramp_spread_m": 5.564},
-    "counterexample_c172p": {"formation_error_m": 1.684, "chained_place_m": 1.17, "chained_distance_m": 1.168,
-                             "direct_place_m": 0.8842, "direct_distance_m": 0.8845, "direct_spread_m": 0.2971},
-    "large_tree_c172p": {"formation_error_m": 3.14, "pair_spread_m": 0.4372, "airspeed_mps": 0.3749,
-                         "turn_rate_rel": 0.0003157},
-    "j3cub_circle": {"formation_error_m": 1.896, "pair_spread_m": 0.03356, "airspeed_mps": 0.09701,
-                     "turn_rate_rel": 0.000107},
+    "strict_tree_c172p": {"formation_error_m": 0.0368, "pair_spread_m": 0.1702, "airspeed_mps": 0.004109,
+                          "turn_rate_rel": 0.0002171},
+    "weak_star_c172p": {"formation_error_m": 0.8622, "place_m": 0.0211, "place_spread_m": 0.01307,
+                        "distance_spread_m": 0.001569, "turn_m": 0.003352},
+    "weak_tree_c172p": {"formation_error_m": 0.8622, "grandchild_m": 0.04379, "children_spread_m": 0.01307},
+    "parallel_c172p": {"formation_error_m": 0.8056, "heading_rad": 0.0002404, "place_m": 0.5816},
+    "straight_line_c172p": {"formation_error_m": 0.6289, "airspeed_mps": 0.02109, "place_m": 0.7012,
+                            "ramp_spread_m": 5.588},
+    "counterexample_c172p": {"formation_error_m": 0.7975, "chained_place_m": 0.04337, "chained_distance_m": 0.04318,
+                             "direct_place_m": 0.0223, "direct_distance_m": 0.0223, "direct_spread_m": 0.01115},
+    "large_tree_c172p": {"formation_error_m": 0.02289, "pair_spread_m": 0.3092, "airspeed_mps": 0.00617,
+                         "turn_rate_rel": 0.0002829},
+    "j3cub_circle": {"formation_error_m": 0.01166, "pair_spread_m": 0.03814, "airspeed_mps": 0.001129,
+                     "turn_rate_rel": 0.0001239},
 }
 #: Allowed over the measured value.
 MARGIN = 1.5

@@ -126,8 +126,8 @@ def test_the_recorder_writes_the_wind_and_track_columns(tmp_path):
     mission = load_mission(quick_mission(tmp_path, 1.0))
     recorder = GuideRecorder(mission)
     name = recorder.names[1]
-    seen = WindObservation(WindUsed.ESTIMATE, (1.0, 2.0), (1.5, 2.5), 0.3, 0.29)
-    calm = WindObservation(WindUsed.NONE, (0.0, 0.0), None, -0.1, -0.12)
+    seen = WindObservation(WindUsed.ESTIMATE, (1.0, 2.0), (1.5, 2.5), 0.3, 0.29, 40.0)
+    calm = WindObservation(WindUsed.NONE, (0.0, 0.0), None, -0.1, -0.12, 41.0)
     recorder.record(0.0, {}, {}, {}, None, {name: seen})
     recorder.record(1.0 / mission.rates.guidance_hz, {}, {}, {}, None, {name: calm})
     recorder.save(tmp_path / "guidance.npz")

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from flights import MISSIONS, SHIPPED, Flight
 
-from guidance.formation import airspeed_bounds, steady_velocities
+from guidance.formation import steady_velocities
 from sitl.mission.load import UNICYCLE, load_mission
 
 pytestmark = pytest.mark.sitl
@@ -47,6 +47,11 @@ def _params() -> list:
 
 
 ALL = _params()
+#: Missions whose formation does not hold its tolerance (moderate turbulence, see
+#: docs/formations.md): the bound promised once formed, and the unclamped airspeeds, are
+#: not theirs to show; the law's own bound at every tick still is.
+UNFORMED = {"circle_turbulence_c172p"}
+FORMED = [p for p in ALL if p.values[0] not in UNFORMED]
 
 
 def guidance_columns(f: Flight, *keys: str) -> dict[str, np.ndarray]:
@@ -90,11 +95,30 @@ def chain_converged_s(f: Flight, name: str) -> float:
     return max(times)
 
 
+def through_the_air(f: Flight, ticks: np.ndarray, follower: str, parent: str, target_speed: np.ndarray) -> np.ndarray:
+    """||v_tilde R_tilde e1 + d - w|| at ``ticks`` (docs/paper.md §8): the adjoint orbit's
+    velocity through the follower's air, with R_tilde the target heading guidance
+    recorded, d the parent's wind as guidance used it (none behind a ground-referenced
+    virtual leader) and w the follower's own. In calm air it is v_tilde."""
+    cols = guidance_columns(f, "target_heading_rad", "used_wind_north_mps", "used_wind_east_mps")
+    heading = cols["target_heading_rad"][ticks, f.guidance.column(follower)]
+    own_n = cols["used_wind_north_mps"][ticks, f.guidance.column(follower)]
+    own_e = cols["used_wind_east_mps"][ticks, f.guidance.column(follower)]
+    if parent == f.mission.tree.root.name and f.mission.virtual_root is not None:
+        assert f.mission.ground_root, "an air-frame leader drifts with a wind guidance does not record"
+        drift_n = drift_e = np.zeros(len(ticks))
+    else:
+        drift_n = cols["used_wind_north_mps"][ticks, f.guidance.column(parent)]
+        drift_e = cols["used_wind_east_mps"][ticks, f.guidance.column(parent)]
+    return np.hypot(target_speed * np.cos(heading) + drift_n - own_n, target_speed * np.sin(heading) + drift_e - own_e)
+
+
 @pytest.mark.parametrize("name", ALL)
 def test_commanded_airspeed_is_within_k1_of_the_adjoint_speed(flights, name):
-    """Remark after Theorem 1: u_i = -k1 sigma(e) + v_tilde R_tilde e1, so
-    v_tilde - k1 sup||sigma|| <= v_i = ||u_i|| <= v_tilde + k1 sup||sigma|| at every tick,
-    with v_tilde = ||(v_j - omega_j y_bar, omega_j x_bar)|| (14) from the parent's
+    """Remark after Theorem 1, in a wind (docs/paper.md §8): u_i = -k1 sigma(e) +
+    v_tilde R_tilde e1 + d, the air velocity flown u_i - w, so
+    ||v_tilde R_tilde e1 + d - w|| - k1 sup||sigma|| <= v_i <= ... + k1 sup||sigma|| at every
+    tick, with v_tilde = ||(v_j - omega_j y_bar, omega_j x_bar)|| (14) from the parent's
     (v_j, omega_j) as guidance measured them; and the command is positive."""
     f = flights(name)
     ticks = answered(f)
@@ -110,11 +134,12 @@ def test_commanded_airspeed_is_within_k1_of_the_adjoint_speed(flights, name):
         assert np.isfinite(v).all() and np.isfinite(w).all(), m.parent
         expected = np.hypot(v - w * m.offset.right_m, w * m.offset.forward_m)
         np.testing.assert_allclose(target, expected, rtol=FLOAT64_REL, err_msg=m.name)
-        assert np.abs(commanded - target).max() <= margin_mps * (1 + FLOAT64_REL), m.name
+        air = through_the_air(f, ticks, m.name, m.parent, target)
+        assert np.abs(commanded - air).max() <= margin_mps * (1 + FLOAT64_REL) + FLOAT64_REL * air.max(), m.name
         assert commanded.min() > 0.0, m.name
 
 
-@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("name", FORMED)
 def test_commanded_airspeed_stays_within_airspeed_bounds(flights, name):
     """airspeed_bounds: command_min <= v_i <= command_max, inside the envelope.
 
@@ -134,7 +159,7 @@ def test_commanded_airspeed_stays_within_airspeed_bounds(flights, name):
     f = flights(name)
     ticks = answered(f)
     formation = f.mission.formation
-    bounds = airspeed_bounds(formation.tree, formation.profile, formation.gains)
+    bounds = f.mission.airspeed_bounds()  # with the mission's wind (docs/paper.md §8)
     seen, steady = seen_motion(f, ticks), steady_motion(f, ticks)
     time_s = f.guidance.time_s[ticks]
     for m in formation.tree.followers:
@@ -153,7 +178,7 @@ def test_commanded_airspeed_stays_within_airspeed_bounds(flights, name):
         assert envelope.min_airspeed_mps <= b.command_min_mps and b.command_max_mps <= envelope.max_airspeed_mps, m.name
 
 
-@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("name", FORMED)
 def test_airspeed_commands_are_sent_and_flown_unclamped(flights, name):
     """Every airspeed the guidance sent is the law's own, rounded to float32 (the guidance
     did not have to keep it inside AIRSPEED_MIN..AIRSPEED_MAX), and every vehicle flies the

@@ -155,7 +155,8 @@ def test_a_wrong_steady_wind_is_reported_not_raised():
 
 def test_an_unknown_wind_key():
     key, why = only(wind(speed_mps=3.0))
-    assert key == "wind.speed_mps" and why.startswith("unknown key (expected one of: east_mps, gusts, north_mps")
+    assert key == "wind.speed_mps"
+    assert why.startswith("unknown key (expected one of: east_mps, gusts, independent_turbulence, north_mps")
 
 
 def test_gusts_must_be_tables():
@@ -360,11 +361,30 @@ def test_a_calm_ground_leader_keeps_the_calm_message():
     assert "wind" not in why
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "missions").glob("*.toml")), ids=lambda p: p.name)
-def test_shipped_missions_are_calm_and_keep_their_bounds(path):
+WEATHER_MISSIONS = ("circle_turbulence_c172p.toml", "ground_circle_wind_c172p.toml", "gust_wingman_c172p.toml")
+
+
+CALM_MISSIONS = sorted(p for p in (ROOT / "missions").glob("*.toml") if p.name not in WEATHER_MISSIONS)
+
+
+@pytest.mark.parametrize("path", CALM_MISSIONS, ids=lambda p: p.name)
+def test_shipped_calm_missions_keep_their_bounds(path):
     mission = load_mission(path)
     calm = airspeed_bounds(mission.tree, mission.formation.profile, mission.formation.gains)
     assert mission.wind == WindSpec() and mission.airspeed_bounds() == calm
+
+
+def test_the_shipped_weather_missions_say_their_air():
+    turbulence = load_mission(ROOT / "missions" / "circle_turbulence_c172p.toml").wind
+    assert turbulence.turbulence is Turbulence.MODERATE and turbulence.speed_mps == 0.0
+    assert not turbulence.independent_turbulence  # one turbulent air mass
+    windy = load_mission(ROOT / "missions" / "ground_circle_wind_c172p.toml")
+    assert windy.wind.ne_mps == (0.0, 8.0) and windy.ground_root
+    # docs/paper.md §8: behind a ground leader the band widens by the wind's 8 m/s
+    calm = airspeed_bounds(windy.tree, windy.formation.profile, windy.formation.gains)
+    assert windy.airspeed_bounds()["slot"].command_min_mps == pytest.approx(calm["slot"].command_min_mps - 8.0)
+    gusty = load_mission(ROOT / "missions" / "gust_wingman_c172p.toml").wind
+    assert [g.vehicles for g in gusty.gusts] == [("left",)]
 
 
 

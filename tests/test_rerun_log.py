@@ -153,7 +153,7 @@ def test_commands_are_what_guidance_sent(circle_run):
     with np.load(out / "guidance.npz") as g:
         names, commanded = list(g["names"]), g["commanded_airspeed_mps"]
         commanded_turn, bank = g["commanded_turn_rate_rps"], g["commanded_bank_rad"]
-        in_force = g["sent_airspeed_mps"]
+        in_force, kappa = g["sent_airspeed_mps"], g["turn_efficiency"]
     for name in names:
         _, airspeed = recording.scalars(f"vehicles/{name}/airspeed_mps/command")
         _, turn = recording.scalars(f"vehicles/{name}/turn_rate_rps/command")
@@ -164,10 +164,13 @@ def test_commands_are_what_guidance_sent(circle_run):
         # the deadband is 0.05 % of the airspeed (AirspeedRule.deadband_fraction)
         np.testing.assert_allclose(airspeed[1:][sent], commanded[:len(airspeed) - 1, k][sent], rtol=1e-3)
         # the turn rate asked for is the bank's coordinated turn g tan(phi) / v at the airspeed in
-        # force: its v omega is the law's (that fixes the bank), omega itself within the deadband
+        # force: the bank is atan(v omega / (kappa g)) (guidance.bank), so its v omega is the law's
+        # over the turn efficiency kappa, omega within the deadband and kappa of it
         law_v, law_w = commanded[:len(turn) - 1, k][sent], commanded_turn[:len(turn) - 1, k][sent]
-        np.testing.assert_allclose(turn[1:][sent] * airspeed[1:][sent], law_w * law_v, rtol=1e-5, atol=1e-7)
-        np.testing.assert_allclose(turn[1:][sent], law_w, rtol=6e-4, atol=1e-7)
+        efficiency = kappa[:len(turn) - 1, k][sent]
+        np.testing.assert_allclose(turn[1:][sent] * airspeed[1:][sent] * efficiency, law_w * law_v, rtol=1e-5,
+                                   atol=1e-7)
+        np.testing.assert_allclose(turn[1:][sent] * efficiency, law_w, rtol=6e-4, atol=1e-7)
 
 
 def test_formation_series_are_the_truths_geometry(circle_run):

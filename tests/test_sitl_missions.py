@@ -132,9 +132,11 @@ def test_summary_agrees_with_the_tlogs(runs, name):
         parent = next(p for p in summary["vehicles"] if p["name"] == v["parent"])
         parent_local = list(tlog_messages(out / f"{parent['name']}.tlog", ["LOCAL_POSITION_NED", "ATTITUDE"]))
         p_pos = [m for m in parent_local if m.get_type() == "LOCAL_POSITION_NED"][-1]
-        p_att = [m for m in parent_local if m.get_type() == "ATTITUDE"][-1]
         dn, de = local[-1].x - p_pos.x, local[-1].y - p_pos.y
-        c, s = math.cos(p_att.yaw), math.sin(p_att.yaw)
+        # in the parent's frame, its heading the air-relative track: in calm air the
+        # direction of its ground velocity (float32 on the wire: 1e-7 rad, 1e-5 m at 85 m)
+        track_rad = math.atan2(p_pos.vy, p_pos.vx)
+        c, s = math.cos(track_rad), math.sin(track_rad)
         scale = max(1.0, abs(p_pos.x), abs(p_pos.y))
         assert [c * dn + s * de, -s * dn + c * de] == pytest.approx(v["final_relative_position_m"], abs=1e-6 * scale)
     link = summary["mavlink"]

@@ -144,7 +144,8 @@ class EstimatedWind:
             self.ned_mps = sample
         else:
             gain = 1.0 - math.exp(-(time_s - self._time_s) / self.time_constant_s)
-            self.ned_mps = tuple(w + gain * (x - w) for w, x in zip(self.ned_mps, sample, strict=True))  # type: ignore[assignment]
+            n, e, d = self.ned_mps
+            self.ned_mps = (n + gain * (sample[0] - n), e + gain * (sample[1] - e), d + gain * (sample[2] - d))
         self._time_s = time_s
         return self.ned_mps
 

@@ -257,7 +257,7 @@ class GuidanceClient:
         if root is not None and root.session.commandable and self._root in motions:
             turn_rate = self._root_hold.turn_rate_rps(time_s, motions[self._root].heading_rad)
             commands[self._root] = replace(commands[self._root], turn_rate_rps=turn_rate)
-        sent: dict[str, tuple[float, float]] = {}
+        sent: dict[str, tuple[float, float, float]] = {}
         time_boot_ms = int(round(time_s * 1000))
         for name, command in commands.items():
             flown = self._aircraft.get(name)
@@ -268,7 +268,7 @@ class GuidanceClient:
                 flown.output.observe_turn(*sample)
             tick = flown.output.setpoint(time_s, command)
             held = flown.output.airspeed.held.value
-            sent[name] = (tick.bank_rad, math.nan if held is None else held)
+            sent[name] = (tick.bank_rad, math.nan if held is None else held, flown.output.turn_efficiency.value)
             session = flown.session
             assert session.dialect is not None
             packets = session.dialect.tick(self._mav, session.target, time_boot_ms, tick.setpoint)

@@ -23,7 +23,7 @@ _COLUMNS = (
     "measured_airspeed_mps", "measured_turn_rate_rps", "target_north_m", "target_east_m",
     "target_heading_rad", "target_speed_mps", "root_north_m", "root_east_m", "root_heading_rad",
     "used_wind_north_mps", "used_wind_east_mps", "estimated_wind_north_mps", "estimated_wind_east_mps",
-    "measured_track_rad", "measured_yaw_rad",
+    "measured_track_rad", "measured_yaw_rad", "turn_efficiency",
 )
 #: ``wind_source`` where a vehicle was not seen (else :class:`sitl.guide.telemetry.WindUsed`).
 UNSEEN_SOURCE = -1
@@ -68,9 +68,11 @@ class GuideRecorder:
     commanded_airspeed_mps, commanded_turn_rate_rps: the law's (v, omega) for every vehicle
     it computed them for; commanded_bank_rad: the bank sent, and sent_airspeed_mps: the
     airspeed command in force, the last GUIDED_CHANGE_SPEED sent (both NaN where nothing
-    was sent: before an aircraft took commands, after it was released, while muted).
+    was sent: before an aircraft took commands, after it was released, while muted);
+    turn_efficiency: the kappa the bank was computed with (:class:`guidance.bank.TurnEfficiency`).
     measured_airspeed_mps, measured_turn_rate_rps: the (v, omega) the law was given for each
-    vehicle: its VFR_HUD airspeed and its track-rate estimate (a virtual root's profile).
+    vehicle: its speed through the air mass (ground velocity less the wind) and its
+    air-track rate estimate (a virtual root's profile).
     Per flown aircraft, from the sample its motion came from: used_wind_*_mps, the wind it
     was flown with (m/s toward north and east), and wind_source where it came from (int8:
     0 none, 1 WIND message, 2 estimate, -1 unseen); estimated_wind_*_mps, the estimate
@@ -92,12 +94,12 @@ class GuideRecorder:
         time_s: float,
         motions: Mapping[str, Motion],
         commands: Mapping[str, GuidanceCommand],
-        sent: Mapping[str, tuple[float, float]],
+        sent: Mapping[str, tuple[float, float, float]],
         leader: VirtualLeader | None,
         observations: Mapping[str, WindObservation | None] | None = None,
     ) -> None:
         """Row round(time_s * guidance_hz): the motions the law was given, its ``commands``,
-        per aircraft commanded the (bank, airspeed in force) sent, and per aircraft seen the
+        per aircraft commanded the (bank, airspeed in force, turn efficiency) sent, and per aircraft seen the
         wind and track of its sample (``observations``); times past the end are dropped."""
         k = int(round(time_s * self.guidance_hz))
         if not 0 <= k < len(self.time_s):
@@ -109,7 +111,7 @@ class GuideRecorder:
             if observation is not None:
                 self._observe(k, n, observation)
             if name in sent:
-                a["commanded_bank_rad"][k, n], a["sent_airspeed_mps"][k, n] = sent[name]
+                a["commanded_bank_rad"][k, n], a["sent_airspeed_mps"][k, n], a["turn_efficiency"][k, n] = sent[name]
             motion = motions.get(name)
             if motion is not None:
                 a["measured_airspeed_mps"][k, n] = motion.speed_mps
