@@ -59,6 +59,21 @@ def test_fresh_wind_message_gives_the_heading_and_the_air_tracks_rate():
     assert motion.turn_rate_rps == pytest.approx(TURN_RATE_RPS, rel=1e-9)
 
 
+def test_the_speed_is_through_the_air_mass_not_vfr_huds_airspeed():
+    # turbulence shakes the airspeed an aircraft reads by metres per second from one
+    # instant to the next; the unicycle's v is its ground velocity less the wind
+    # (docs/paper.md §8): here the air track's 40 m/s while VFR_HUD reads 3 m/s more
+    telemetry = AircraftTelemetry(source=WindSource.AUTO)
+    for k in range(5):
+        feed(telemetry, 100 * k, wind=TRUE_WIND)
+        telemetry.on_message(mavlink.MAVLink_vfr_hud_message(AIRSPEED_MPS + 3.0, 0.0, 0, 50, 300.0, 0.0),
+                             mavlink.MAVLINK_MSG_ID_VFR_HUD)
+    motion = telemetry.motion()
+    assert motion is not None
+    assert motion.speed_mps == pytest.approx(AIRSPEED_MPS, rel=1e-6)  # float32 velocities on the wire
+    assert telemetry.turn_sample()[2] == pytest.approx(AIRSPEED_MPS + 3.0)  # the bank model flies the airspeed
+
+
 def test_without_wind_message_auto_uses_the_estimate_with_its_sideslip_bias():
     telemetry = AircraftTelemetry(source=WindSource.AUTO)
     for k in range(20):

@@ -1,0 +1,63 @@
+"""The bank model's turn efficiency (guidance.bank.TurnEfficiency): kappa = omega_measured /
+(g tan(phi_measured) / v), filtered, and the bank atan(v omega / (kappa g)) it gives."""
+
+import math
+
+import pytest
+
+from guidance.bank import GRAVITY_MPS2, TurnEfficiency, bank_command, coordinated_turn_rate_rps
+
+
+def feed(efficiency: TurnEfficiency, kappa: float, seconds: float, dt: float = 0.1, bank_rad: float = 0.35,
+         airspeed_mps: float = 45.0, start_s: float = 0.0) -> float:
+    """Samples of an aircraft whose bank turns it at kappa times the coordinated rate."""
+    value = efficiency.value
+    for k in range(int(round(seconds / dt)) + 1):
+        value = efficiency.update(start_s + k * dt, bank_rad, airspeed_mps,
+                                  kappa * coordinated_turn_rate_rps(airspeed_mps, bank_rad))
+    return value
+
+
+def test_kappa_converges_to_the_ratio_as_a_first_order_filter():
+    # the c172p turns 0.8 % slow at its bank (docs/formations.md): kappa -> 0.992
+    efficiency = TurnEfficiency(time_constant_s=20.0)
+    after_one_tau = feed(efficiency, 0.992, 20.0)
+    # 1 - e^-1 of the way after one time constant, from kappa = 1
+    assert after_one_tau == pytest.approx(1.0 + (0.992 - 1.0) * (1.0 - math.exp(-1.0)), rel=1e-12)
+    assert feed(efficiency, 0.992, 400.0, start_s=20.1) == pytest.approx(0.992, rel=1e-9)
+
+
+def test_the_filter_does_not_depend_on_the_sampling_interval():
+    fast, slow = TurnEfficiency(), TurnEfficiency()
+    assert feed(fast, 1.1, 30.0, dt=0.05) == pytest.approx(feed(slow, 1.1, 30.0, dt=0.5), rel=1e-12)
+
+
+def test_level_flight_and_bad_samples_leave_kappa_alone():
+    efficiency = TurnEfficiency(min_bank_rad=math.radians(5.0))
+    feed(efficiency, 0.9, 10.0, bank_rad=math.radians(4.0))  # below the bank that tells anything
+    assert efficiency.value == 1.0
+    for sample in ((1.0, math.nan, 45.0, 0.1), (1.1, 0.3, math.inf, 0.1), (1.2, 0.3, 0.0, 0.1), (1.3, 1.6, 45.0, 0.1)):
+        assert efficiency.update(*sample) == 1.0
+
+
+def test_a_wild_ratio_is_clipped_to_the_bounds():
+    # a roll still settling, a gust: 3x the coordinated rate is not an efficiency
+    efficiency = TurnEfficiency(time_constant_s=1.0, bounds=(0.8, 1.25))
+    assert feed(efficiency, 3.0, 60.0) == pytest.approx(1.25, rel=1e-12)
+    assert feed(efficiency, 0.1, 60.0, start_s=60.1) == pytest.approx(0.8, rel=1e-12)
+
+
+def test_the_bank_for_a_turn_rate_divides_by_kappa():
+    v, omega = 45.0, 0.0785
+    ideal = bank_command(v, omega, math.radians(45.0))
+    slow = bank_command(v, omega, math.radians(45.0), efficiency=0.992)
+    assert math.tan(ideal.bank_rad) == pytest.approx(v * omega / GRAVITY_MPS2, rel=1e-12)
+    assert math.tan(slow.bank_rad) == pytest.approx(v * omega / (0.992 * GRAVITY_MPS2), rel=1e-12)
+    # flown by an aircraft of that efficiency, the bank turns at the rate asked for
+    assert 0.992 * coordinated_turn_rate_rps(v, slow.bank_rad) == pytest.approx(omega, rel=1e-12)
+
+
+def test_bad_settings_are_refused():
+    for kwargs in ({"time_constant_s": 0.0}, {"min_bank_rad": -0.1}, {"bounds": (1.0, 1.2)}, {"bounds": (0.8, 0.9)}):
+        with pytest.raises(ValueError, match="time_constant_s"):
+            TurnEfficiency(**kwargs)
