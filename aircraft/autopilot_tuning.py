@@ -7,7 +7,10 @@ loading (converted to JSBSim's feet there). How they were chosen: docs/aircraft.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+from aircraft.atmosphere import Turbulence
 
 
 @dataclass(frozen=True)
@@ -157,3 +160,31 @@ def tuning_for(model: str) -> AutopilotTuning:
     if model not in TUNINGS:
         raise KeyError(f"no autopilot tuning for aircraft {model!r}; tuned: {', '.join(sorted(TUNINGS))}")
     return TUNINGS[model]
+
+
+def turbulence_margin_eas_mps(
+    tuning: AutopilotTuning, level: Turbulence, altitude_asl_m: float, density_ratio: float
+) -> float:
+    """What turbulence of ``level`` adds to every stall protection at ``altitude_asl_m``
+    (density ratio ``density_ratio``), as an equivalent airspeed, m/s: the airspeed floor
+    must stand ``tuning.turbulence_margin_sigmas`` sigma_u above the stall, and the calm
+    floor's own margin above the stall counts toward that."""
+    needed_eas_mps = tuning.turbulence_margin_sigmas * level.sigma_u_mps(altitude_asl_m) * math.sqrt(density_ratio)
+    calm_eas_mps = (tuning.floor_stall_margin - 1.0) * tuning.stall_equivalent_airspeed_mps
+    return max(0.0, needed_eas_mps - calm_eas_mps)
+
+
+def isa_density_ratio(altitude_asl_m: float) -> float:
+    """The 1976 standard atmosphere's density over sea level's in the troposphere:
+    (1 - 2.25577e-5 h)^4.25588, h in m (JSBSim's atmosphere, to 1e-4 below 11 km)."""
+    return (1.0 - 2.25577e-5 * altitude_asl_m) ** 4.25588
+
+
+def turbulence_floor_mps(model: str, level: Turbulence, altitude_asl_m: float) -> float:
+    """The true airspeed the autopilot of ``model`` holds at least in turbulence of
+    ``level`` at ``altitude_asl_m`` (its floor, with :func:`turbulence_margin_eas_mps`),
+    m/s, in the standard atmosphere."""
+    tuning = tuning_for(model)
+    sigma = isa_density_ratio(altitude_asl_m)
+    floor_eas_mps = tuning.floor_stall_margin * tuning.stall_equivalent_airspeed_mps
+    return (floor_eas_mps + turbulence_margin_eas_mps(tuning, level, altitude_asl_m, sigma)) / math.sqrt(sigma)

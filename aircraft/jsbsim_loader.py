@@ -36,6 +36,7 @@ import jsbsim  # after the variable above is set
 
 from aircraft.atmosphere import Gust, Turbulence
 from aircraft.autopilot_tuning import AutopilotTuning
+from aircraft.autopilot_tuning import turbulence_margin_eas_mps as tuning_margin
 from aircraft.envelope import Envelope
 
 FT_M = 0.3048  # metres per foot
@@ -325,11 +326,6 @@ def write_stall_protection(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, margi
 
 
 def turbulence_margin_eas_mps(fdm: jsbsim.FGFDMExec, level: Turbulence, tuning: AutopilotTuning) -> float:
-    """What turbulence of ``level`` adds to every stall protection at the aircraft's
-    altitude, as an equivalent airspeed, m/s: the airspeed floor must stand
-    ``tuning.turbulence_margin_sigmas`` sigma_u above the stall, and the calm floor's own
-    margin above the stall counts toward that."""
-    sigma_tas_mps = level.sigma_u_mps(fdm["position/h-sl-ft"] * FT_M)
-    needed_eas_mps = tuning.turbulence_margin_sigmas * sigma_tas_mps * math.sqrt(fdm["atmosphere/sigma"])
-    calm_eas_mps = (tuning.floor_stall_margin - 1.0) * tuning.stall_equivalent_airspeed_mps
-    return max(0.0, needed_eas_mps - calm_eas_mps)
+    """:func:`aircraft.autopilot_tuning.turbulence_margin_eas_mps` at the aircraft's own
+    altitude and density, m/s."""
+    return tuning_margin(tuning, level, fdm["position/h-sl-ft"] * FT_M, fdm["atmosphere/sigma"])

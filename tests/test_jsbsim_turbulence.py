@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from aircraft.atmosphere import Gust, Turbulence
-from aircraft.autopilot_tuning import tuning_for
+from aircraft.autopilot_tuning import tuning_for, turbulence_floor_mps
 from aircraft.envelope import envelope_for
 from aircraft.jsbsim_aircraft import FT_M, JSBSimAircraft
+from aircraft.local_frame import DEFAULT_HOME
 from aircraft.vehicle import VehicleCommand
 
 pytestmark = pytest.mark.jsbsim
@@ -140,3 +141,15 @@ def test_severe_turbulence_at_the_lowest_airspeed_neither_stalls_nor_crashes(see
         assert turned_rad > 2.0 * math.pi
     else:
         assert abs(turned_rad) < 0.5
+
+
+@pytest.mark.parametrize("level", [Turbulence.LIGHT, Turbulence.MODERATE, Turbulence.SEVERE])
+def test_the_validator_knows_the_floor_the_autopilot_flies(level):
+    # aircraft.autopilot_tuning.turbulence_floor_mps uses the standard atmosphere, the
+    # aircraft JSBSim's own: they agree to the atmosphere models' difference (1e-3)
+    aircraft = JSBSimAircraft("a", altitude_m=300.0)
+    aircraft.set_turbulence(level, 1)
+    flown = aircraft.command(VehicleCommand(20.0, 0.0, 300.0))
+    assert flown.airspeed_clamped
+    assert flown.airspeed_mps == pytest.approx(turbulence_floor_mps("c172p", level, DEFAULT_HOME.alt_m + 300.0),
+                                               rel=1e-3)

@@ -9,7 +9,9 @@ from pathlib import Path
 import pytest
 
 from aircraft.atmosphere import Gust, Turbulence
+from aircraft.autopilot_tuning import turbulence_floor_mps
 from aircraft.envelope import envelope_for
+from aircraft.local_frame import DEFAULT_HOME
 from guidance.controller import LeaderFrame
 from guidance.formation import airspeed_bounds
 from sitl.mission.load import MissionError, load_mission, parse_mission
@@ -83,8 +85,9 @@ def test_every_wind_key_is_read():
     assert mission.wind.turbulence is Turbulence.MODERATE and mission.wind.seed == 42
 
 
-@pytest.mark.parametrize("level", [t.value for t in Turbulence])
+@pytest.mark.parametrize("level", [t.value for t in Turbulence if t is not Turbulence.SEVERE])
 def test_every_turbulence_level(level):
+    # severe lifts this formation's floor above its band: refused, as the floor test shows
     assert parse(wind(turbulence=level)).wind.turbulence is Turbulence(level)
 
 
@@ -415,3 +418,27 @@ def test_validate_says_calm_for_a_calm_mission(capsys):
 
     assert main(["validate", str(ROOT / "missions" / "circle_c172p.toml")]) == 0
     assert capsys.readouterr().out.splitlines()[1] == "  wind calm, turbulence none, 0 gusts"
+
+
+def test_a_formation_below_the_turbulence_floor_is_refused_naming_the_margin(tmp_path):
+    # the default circle's inner wingman is guaranteed 40.6 - k1 = 34.6 m/s; in severe
+    # turbulence the c172p's floor is 3 sigma_u above its stall (aircraft.autopilot_tuning)
+    text = (ROOT / "missions" / "circle_turbulence_c172p.toml").read_text()
+    severe = tmp_path / "severe.toml"
+    severe.write_text(text.replace('turbulence = "moderate"', 'turbulence = "severe"'))
+    with pytest.raises(MissionError) as raised:
+        load_mission(severe)
+    (key, why), = raised.value.problems
+    floor_mps = turbulence_floor_mps("c172p", Turbulence.SEVERE, DEFAULT_HOME.alt_m + 280.0)
+    calm = load_mission(ROOT / "missions" / "circle_c172p.toml")
+    lowest_mps = airspeed_bounds(*_formation(calm))["right"].command_min_mps
+    assert key == "vehicles[2].offset_m"
+    assert f"holds at least {floor_mps:.1f} m/s at 280 m" in why
+    assert f"commanded down to {lowest_mps:.1f} m/s, {floor_mps - lowest_mps:.1f} m/s below it" in why
+    # in moderate turbulence the same formation stays above the floor (34.2 m/s)
+    assert turbulence_floor_mps("c172p", Turbulence.MODERATE, DEFAULT_HOME.alt_m + 280.0) < lowest_mps
+    load_mission(ROOT / "missions" / "circle_turbulence_c172p.toml")
+
+
+def _formation(mission):
+    return mission.tree, mission.formation.profile, mission.formation.gains

@@ -173,3 +173,34 @@ def _check_gust_overlaps(r: Reader, gusts: tuple[MissionGust, ...], flown: list[
                     f"{', '.join(repr(x) for x in shared)}: one discrete gust at a time per aircraft; expected "
                     f"gusts that follow one another or hit other vehicles",
                 )
+
+
+def check_turbulence_floor(
+    r: Reader, formation: FormationSpec, fleet: VehicleTables, wind: WindSpec, case: WindCase, home_alt_m: float
+) -> None:
+    """In turbulence the autopilot raises its airspeed floor to stand 3 sigma_u above the
+    stall (:func:`aircraft.autopilot_tuning.turbulence_floor_mps`, docs/aircraft.md):
+    report every JSBSim aircraft whose guaranteed commanded airspeeds reach below it, where
+    its commands would be clamped and the law's guarantee lost."""
+    if wind.turbulence is Turbulence.NONE:
+        return
+    from aircraft.autopilot_tuning import turbulence_floor_mps  # no JSBSim: the tuning is data
+
+    bounds = airspeed_bounds(formation.tree, formation.profile, formation.gains, case.speed_mps, case.ground_root)
+    for spec in fleet.specs:
+        if spec.aircraft == UNICYCLE:
+            continue
+        altitude_m = max(spec.altitude_m, fleet.altitudes_m.get(spec.name, spec.altitude_m))
+        floor_mps = turbulence_floor_mps(spec.aircraft, wind.turbulence, home_alt_m + altitude_m)
+        lowest_mps = bounds[spec.name].command_min_mps
+        if lowest_mps < floor_mps:
+            is_root = spec.name == formation.tree.root.name
+            key = "leader.segments" if is_root else fleet.key(spec.name, "offset_m")
+            r.problem(
+                key,
+                f"in {wind.turbulence.value} turbulence the {spec.aircraft} autopilot holds at least "
+                f"{floor_mps:.1f} m/s at {altitude_m:g} m (3 sigma_u above its stall), but {spec.name!r} is "
+                f"commanded down to {lowest_mps:.1f} m/s, {floor_mps - lowest_mps:.1f} m/s below it; expected a "
+                f"formation that flies faster (raise the leader's airspeed, move the offset outward, reduce "
+                f"gains.k1_mps) or lighter turbulence",
+            )

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from guidance.controller import FormationSpec, LeaderFrame
 from guidance.formation import Classification
-from sitl.mission.checks import WindCase, build_tree, check_formation, check_wind
+from sitl.mission.checks import WindCase, build_tree, check_formation, check_turbulence_floor, check_wind
 from sitl.mission.reader import Reader
 from sitl.mission.schema import (
     TOP_KEYS,
@@ -81,6 +81,8 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     if tree is not None and leader.profile is not None and gains is not None:
         formation = FormationSpec(tree, leader.profile, gains, fleet.altitudes_m)
         classification = check_formation(r, formation, fleet, WindCase(wind_mps, ground_root))
+        if classification is not None:
+            check_turbulence_floor(r, formation, fleet, wind, WindCase(wind_mps, ground_root), home.alt_m)
     if r.problems or formation is None or classification is None:
         raise MissionError(path, r.problems)
     return Mission(
