@@ -177,7 +177,7 @@ def turbulence_margin_eas_mps(
 def isa_density_ratio(altitude_asl_m: float) -> float:
     """The 1976 standard atmosphere's density over sea level's in the troposphere:
     (1 - 2.25577e-5 h)^4.25588, h in m (JSBSim's atmosphere, to 1e-4 below 11 km)."""
-    return (1.0 - 2.25577e-5 * altitude_asl_m) ** 4.25588
+    return math.pow(1.0 - 2.25577e-5 * altitude_asl_m, 4.25588)
 
 
 def turbulence_floor_mps(model: str, level: Turbulence, altitude_asl_m: float) -> float:
