@@ -101,6 +101,13 @@ class VirtualLeader:
             self.wind_ne_mps = (float(wind_ne_mps[0]), float(wind_ne_mps[1]))
 
 
+def with_velocity(motion: Motion, flying: tuple[float, float] | None) -> Motion:
+    """``motion`` with the (airspeed m/s, turn rate rad/s) it is flying toward, when known."""
+    if flying is None:
+        return motion
+    return replace(motion, speed_mps=flying[0], turn_rate_rps=flying[1])
+
+
 class FormationController:
     """Commands for every flown vehicle from the motions guidance can see."""
 
@@ -141,11 +148,24 @@ class FormationController:
         self._held[name] = out.intermediate_heading_rad
         return GuidanceCommand(out.airspeed_mps, out.turn_rate_rps, self.spec.altitudes_m.get(name, 0.0), out, target)
 
-    def commands(self, time_s: float, motions: Mapping[str, Motion]) -> dict[str, GuidanceCommand]:
-        """Commands for the root (its profile) and every follower whose parent's motion is known."""
+    def commands(
+        self,
+        time_s: float,
+        motions: Mapping[str, Motion],
+        flying: Mapping[str, tuple[float, float]] | None = None,
+    ) -> dict[str, GuidanceCommand]:
+        """Commands for the root (its profile) and every follower whose parent's motion is known.
+
+        flying: per vehicle that is flying a command of this guidance, that command's
+        (airspeed m/s, turn rate rad/s). A parent's velocity in the adjoint orbit's (20) is
+        then the one it is flying toward, not the one measured (docs/paper.md §9): its pose
+        stays the measured one. The measured velocity carries the parent's inner-loop lag and
+        its response to the air it meets, which its follower would meet a second time."""
         tree = self.spec.tree
         result = {tree.root.name: self.root_command(time_s)}
         parents = {link.parent for link in tree.links}
+        flying = flying or {}
+        motions = {n: with_velocity(mo, flying.get(n)) if n in parents else mo for n, mo in motions.items()}
         motions = {n: self.with_rates(n, time_s, mo) if n in parents else mo for n, mo in motions.items()}
         for link in tree.links:
             if link.name in motions and link.parent in motions:

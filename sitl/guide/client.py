@@ -161,6 +161,8 @@ class GuidanceClient:
         self._clock: GuideClock | None = None
         self._first_contact_wall: float | None = None
         self._strangers: dict[int, set[int]] = defaultdict(set)  # per link: autopilots heard that are not ours
+        # per aircraft sent a setpoint last tick: the (v, omega) it is flying toward
+        self._flying: dict[str, tuple[float, float]] = {}
 
     def close(self) -> None:
         """Close every link."""
@@ -252,12 +254,13 @@ class GuidanceClient:
             wind = mean_wind(m.wind_ne_mps for m in motions.values())  # the flown aircraft's
             self._leader.advance_to(max(time_s, self._leader.time_s), wind)
             motions[self._root] = self._leader.motion()
-        commands = self._controller.commands(time_s, motions)
+        commands = self._controller.commands(time_s, motions, self._flying)
         root = self._aircraft.get(self._root)
         if root is not None and root.session.commandable and self._root in motions:
             turn_rate = self._root_hold.turn_rate_rps(time_s, motions[self._root].heading_rad)
             commands[self._root] = replace(commands[self._root], turn_rate_rps=turn_rate)
         sent: dict[str, tuple[float, float, float]] = {}
+        self._flying = {}
         time_boot_ms = int(round(time_s * 1000))
         for name, command in commands.items():
             flown = self._aircraft.get(name)
@@ -269,6 +272,9 @@ class GuidanceClient:
             tick = flown.output.setpoint(time_s, command)
             held = flown.output.airspeed.held.value
             sent[name] = (tick.bank_rad, math.nan if held is None else held, flown.output.turn_efficiency.value)
+            # it flies the airspeed in force, and the bank's turn: v omega of the law over that airspeed
+            flying_mps = command.airspeed_mps if held is None else held
+            self._flying[name] = (flying_mps, command.airspeed_mps * command.turn_rate_rps / flying_mps)
             session = flown.session
             assert session.dialect is not None
             packets = session.dialect.tick(self._mav, session.target, time_boot_ms, tick.setpoint)

@@ -102,8 +102,10 @@ def _observe(
 
 def _command(
     rec: SimulationRecord, k: int, vehicles: Mapping[str, Vehicle], commands: dict[str, GuidanceCommand]
-) -> None:
-    """Send every flown vehicle its command and record the followers' commands and targets in row ``k``."""
+) -> dict[str, tuple[float, float]]:
+    """Send every flown vehicle its command and record the followers' commands and targets in
+    row ``k``; returns what each vehicle flies toward, (airspeed m/s, turn rate rad/s), clamped."""
+    flying = {}
     for n, name in enumerate(rec.names):
         cmd = commands[name]
         if cmd.target is not None:
@@ -113,7 +115,9 @@ def _command(
             rec.target_north_m[k, n] = cmd.target.north_m
             rec.target_east_m[k, n] = cmd.target.east_m
         if name in vehicles:
-            vehicles[name].command(VehicleCommand(cmd.airspeed_mps, cmd.turn_rate_rps, cmd.altitude_m))
+            flown = vehicles[name].command(VehicleCommand(cmd.airspeed_mps, cmd.turn_rate_rps, cmd.altitude_m))
+            flying[name] = (flown.airspeed_mps, flown.turn_rate_rps)
+    return flying
 
 
 def simulate(
@@ -152,9 +156,10 @@ def simulate(
         *(np.full(shape, np.nan) for _ in range(10)),
     )
     controller = FormationController(spec)
+    flying: dict[str, tuple[float, float]] = {}  # what each vehicle flies toward, as guidance commanded
     for k in range(n_ticks):
         motions = _observe(rec, k, vehicles, leader, measured_velocity)
-        _command(rec, k, vehicles, controller.commands(k * guidance_dt_s, motions))
+        flying = _command(rec, k, vehicles, controller.commands(k * guidance_dt_s, motions, flying))
         if k < n_ticks - 1:
             for vehicle in vehicles.values():
                 vehicle.advance(guidance_dt_s)
