@@ -115,6 +115,7 @@ class FormationController:
         self.spec = spec
         self._held: dict[str, float] = {}
         self._rates: dict[str, tuple[RateEstimator, RateEstimator]] = {}
+        self._flying_source: dict[str, bool] = {}  # per parent: is its velocity the one it flies toward
 
     def with_rates(self, name: str, time_s: float, motion: Motion) -> Motion:
         """``motion`` with its (v', omega') estimated from this and earlier samples, unless known.
@@ -148,24 +149,27 @@ class FormationController:
         self._held[name] = out.intermediate_heading_rad
         return GuidanceCommand(out.airspeed_mps, out.turn_rate_rps, self.spec.altitudes_m.get(name, 0.0), out, target)
 
-    def commands(
-        self,
-        time_s: float,
-        motions: Mapping[str, Motion],
-        flying: Mapping[str, tuple[float, float]] | None = None,
-    ) -> dict[str, GuidanceCommand]:
-        """Commands for the root (its profile) and every follower whose parent's motion is known.
+    def given_motions(
+        self, motions: Mapping[str, Motion], flying: Mapping[str, tuple[float, float]]
+    ) -> dict[str, Motion]:
+        """The motions the law is given: each parent that is flying a command of this
+        guidance (``flying``: its (airspeed m/s, turn rate rad/s)) moves, for the adjoint
+        orbit's velocity (20), at the velocity it is flying toward, its pose the measured one
+        (docs/paper.md §9). The measured velocity carries the parent's inner-loop lag and its
+        response to the air it meets, which its follower would meet a second time."""
+        parents = {link.parent for link in self.spec.tree.links}
+        for name in parents:
+            source = name in flying
+            if self._flying_source.get(name, source) != source:
+                self._rates.pop(name, None)  # the two series differ by the inner loop: no slope across them
+            self._flying_source[name] = source
+        return {n: with_velocity(mo, flying.get(n)) if n in parents else mo for n, mo in motions.items()}
 
-        flying: per vehicle that is flying a command of this guidance, that command's
-        (airspeed m/s, turn rate rad/s). A parent's velocity in the adjoint orbit's (20) is
-        then the one it is flying toward, not the one measured (docs/paper.md §9): its pose
-        stays the measured one. The measured velocity carries the parent's inner-loop lag and
-        its response to the air it meets, which its follower would meet a second time."""
+    def commands(self, time_s: float, motions: Mapping[str, Motion]) -> dict[str, GuidanceCommand]:
+        """Commands for the root (its profile) and every follower whose parent's motion is known."""
         tree = self.spec.tree
         result = {tree.root.name: self.root_command(time_s)}
         parents = {link.parent for link in tree.links}
-        flying = flying or {}
-        motions = {n: with_velocity(mo, flying.get(n)) if n in parents else mo for n, mo in motions.items()}
         motions = {n: self.with_rates(n, time_s, mo) if n in parents else mo for n, mo in motions.items()}
         for link in tree.links:
             if link.name in motions and link.parent in motions:

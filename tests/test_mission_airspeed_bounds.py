@@ -47,11 +47,12 @@ def _params() -> list:
 
 
 ALL = _params()
-#: Missions whose formation does not hold its tolerance (moderate turbulence, see
-#: docs/formations.md): the bound promised once formed, and the unclamped airspeeds, are
-#: not theirs to show; the law's own bound at every tick still is.
-UNFORMED = {"circle_turbulence_c172p"}
-FORMED = [p for p in ALL if p.values[0] not in UNFORMED]
+#: Missions in turbulence: the parents' gust-driven departures from their steady velocity
+#: put a follower's band off by more than the delta the bound allows for (which reads the
+#: velocities given to the law), so the bound promised once formed is not theirs to show;
+#: the law's own bound at every tick still is, and so is the unclamped airspeed.
+TURBULENT = {"circle_turbulence_c172p"}
+FORMED = [p for p in ALL if p.values[0] not in TURBULENT]
 
 
 def guidance_columns(f: Flight, *keys: str) -> dict[str, np.ndarray]:
@@ -178,7 +179,7 @@ def test_commanded_airspeed_stays_within_airspeed_bounds(flights, name):
         assert envelope.min_airspeed_mps <= b.command_min_mps and b.command_max_mps <= envelope.max_airspeed_mps, m.name
 
 
-@pytest.mark.parametrize("name", FORMED)
+@pytest.mark.parametrize("name", ALL)
 def test_airspeed_commands_are_sent_and_flown_unclamped(flights, name):
     """Every airspeed the guidance sent is the law's own, rounded to float32 (the guidance
     did not have to keep it inside AIRSPEED_MIN..AIRSPEED_MAX), and every vehicle flies the

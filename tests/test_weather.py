@@ -88,9 +88,17 @@ def test_a_gust_on_one_wingman_pushes_it_out_and_it_comes_back(flights):
     assert (t[-1] - t[0]) > gust.gust.end_s + 60.0
 
 
-def test_moderate_turbulence_keeps_every_aircraft_above_stall(flights):
+#: The wingmen's settled RMS error in moderate turbulence, m, as measured (3.1 and 3.6 m on
+#: one run, seed 7): the issue's 3 m is not reached (docs/formations.md says why).
+TURBULENT_RMS_M = 4.0
+
+
+def test_moderate_turbulence_keeps_every_aircraft_above_stall_and_the_v_together(flights):
     f = flights("circle_turbulence_c172p")
     truth = f.truth
+    assert f.summary["ok"]  # every wingman converged within the mission's 10 m and stayed
+    for v in followers(f.summary):
+        assert v["formation_error_rms_m"] < TURBULENT_RMS_M, v["name"]
     for spec in f.mission.vehicles:
         v = f.vehicle(spec.name)
         n = truth.vehicle(spec.name)

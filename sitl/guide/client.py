@@ -30,6 +30,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+from guidance.bank import coordinated_turn_rate_rps
 from guidance.controller import FormationController, VirtualLeader
 from guidance.formation import Motion
 from guidance.root import RootHeadingHold
@@ -254,7 +255,8 @@ class GuidanceClient:
             wind = mean_wind(m.wind_ne_mps for m in motions.values())  # the flown aircraft's
             self._leader.advance_to(max(time_s, self._leader.time_s), wind)
             motions[self._root] = self._leader.motion()
-        commands = self._controller.commands(time_s, motions, self._flying)
+        motions = self._controller.given_motions(motions, self._flying)
+        commands = self._controller.commands(time_s, motions)
         root = self._aircraft.get(self._root)
         if root is not None and root.session.commandable and self._root in motions:
             turn_rate = self._root_hold.turn_rate_rps(time_s, motions[self._root].heading_rad)
@@ -272,9 +274,10 @@ class GuidanceClient:
             tick = flown.output.setpoint(time_s, command)
             held = flown.output.airspeed.held.value
             sent[name] = (tick.bank_rad, math.nan if held is None else held, flown.output.turn_efficiency.value)
-            # it flies the airspeed in force, and the bank's turn: v omega of the law over that airspeed
+            # it flies the airspeed in force and the turn of the bank sent (within the roll limit)
             flying_mps = command.airspeed_mps if held is None else held
-            self._flying[name] = (flying_mps, command.airspeed_mps * command.turn_rate_rps / flying_mps)
+            self._flying[name] = (flying_mps, flown.output.turn_efficiency.value
+                                  * coordinated_turn_rate_rps(flying_mps, tick.bank_rad))
             session = flown.session
             assert session.dialect is not None
             packets = session.dialect.tick(self._mav, session.target, time_boot_ms, tick.setpoint)

@@ -71,8 +71,9 @@ class GuideRecorder:
     was sent: before an aircraft took commands, after it was released, while muted);
     turn_efficiency: the kappa the bank was computed with (:class:`guidance.bank.TurnEfficiency`).
     measured_airspeed_mps, measured_turn_rate_rps: the (v, omega) the law was given for each
-    vehicle: its speed through the air mass (ground velocity less the wind) and its
-    air-track rate estimate (a virtual root's profile).
+    vehicle: for a parent flying this guidance's command, the velocity it flies toward
+    (docs/paper.md §9); else its speed through the air mass (ground velocity less the wind)
+    and its air-track rate estimate (a virtual root's profile).
     Per flown aircraft, from the sample its motion came from: used_wind_*_mps, the wind it
     was flown with (m/s toward north and east), and wind_source where it came from (int8:
     0 none, 1 WIND message, 2 estimate, -1 unseen); estimated_wind_*_mps, the estimate

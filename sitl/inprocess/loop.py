@@ -159,7 +159,8 @@ def simulate(
     flying: dict[str, tuple[float, float]] = {}  # what each vehicle flies toward, as guidance commanded
     for k in range(n_ticks):
         motions = _observe(rec, k, vehicles, leader, measured_velocity)
-        flying = _command(rec, k, vehicles, controller.commands(k * guidance_dt_s, motions, flying))
+        given = controller.given_motions(motions, flying)
+        flying = _command(rec, k, vehicles, controller.commands(k * guidance_dt_s, given))
         if k < n_ticks - 1:
             for vehicle in vehicles.values():
                 vehicle.advance(guidance_dt_s)
