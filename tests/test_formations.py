@@ -38,24 +38,24 @@ pytestmark = [pytest.mark.sitl, pytest.mark.jsbsim]
 #: Each mission's steady-state quantities (the names steady_state.py gives them, in the
 #: units the names carry), measured on one lockstep run with the guidance flying each
 #: aircraft by a roll-only attitude target (bank atan(v omega / (kappa g)), kappa the
-#: measured turn efficiency) and GUIDED_CHANGE_SPEED, every heading the air-relative track
-#: and every turn rate that track's measured rate, printed by
+#: measured turn efficiency) and GUIDED_CHANGE_SPEED, every heading the air-relative track,
+#: each parent's velocity the one it flies toward (docs/paper.md §9), printed by
 #: ``PYTHONPATH=. python tests/steady_state.py`` from the repository root.
 MEASURED = {
-    "strict_tree_c172p": {"formation_error_m": 0.0368, "pair_spread_m": 0.1702, "airspeed_mps": 0.004109,
-                          "turn_rate_rel": 0.0002171},
-    "weak_star_c172p": {"formation_error_m": 0.8622, "place_m": 0.0211, "place_spread_m": 0.01307,
-                        "distance_spread_m": 0.001569, "turn_m": 0.003352},
-    "weak_tree_c172p": {"formation_error_m": 0.8622, "grandchild_m": 0.04379, "children_spread_m": 0.01307},
-    "parallel_c172p": {"formation_error_m": 0.8056, "heading_rad": 0.0002404, "place_m": 0.5816},
-    "straight_line_c172p": {"formation_error_m": 0.6289, "airspeed_mps": 0.02109, "place_m": 0.7012,
-                            "ramp_spread_m": 5.588},
-    "counterexample_c172p": {"formation_error_m": 0.7975, "chained_place_m": 0.04337, "chained_distance_m": 0.04318,
-                             "direct_place_m": 0.0223, "direct_distance_m": 0.0223, "direct_spread_m": 0.01115},
-    "large_tree_c172p": {"formation_error_m": 0.02289, "pair_spread_m": 0.3092, "airspeed_mps": 0.00617,
-                         "turn_rate_rel": 0.0002829},
-    "j3cub_circle": {"formation_error_m": 0.01166, "pair_spread_m": 0.03814, "airspeed_mps": 0.001129,
-                     "turn_rate_rel": 0.0001239},
+    "strict_tree_c172p": {"formation_error_m": 0.02037, "pair_spread_m": 0.1094, "airspeed_mps": 0.001366,
+                          "turn_rate_rel": 0.0001768},
+    "weak_star_c172p": {"formation_error_m": 0.7824, "place_m": 0.02113, "place_spread_m": 0.01911,
+                        "distance_spread_m": 0.006569, "turn_m": 0.01724},
+    "weak_tree_c172p": {"formation_error_m": 0.857, "grandchild_m": 0.01949, "children_spread_m": 0.01402},
+    "parallel_c172p": {"formation_error_m": 0.329, "heading_rad": 0.0001982, "place_m": 0.265},
+    "straight_line_c172p": {"formation_error_m": 0.1839, "airspeed_mps": 0.0004187, "place_m": 0.1725,
+                            "ramp_spread_m": 0.8783},
+    "counterexample_c172p": {"formation_error_m": 0.8562, "chained_place_m": 0.01974, "chained_distance_m": 0.01496,
+                             "direct_place_m": 0.02441, "direct_distance_m": 0.02441, "direct_spread_m": 0.0149},
+    "large_tree_c172p": {"formation_error_m": 0.01944, "pair_spread_m": 0.1324, "airspeed_mps": 0.001898,
+                         "turn_rate_rel": 0.0003431},
+    "j3cub_circle": {"formation_error_m": 0.008834, "pair_spread_m": 0.02835, "airspeed_mps": 0.0007698,
+                     "turn_rate_rel": 0.0001151},
 }
 #: Allowed over the measured value.
 MARGIN = 1.5

@@ -421,7 +421,7 @@ def test_validate_says_calm_for_a_calm_mission(capsys):
 
 
 def test_a_formation_below_the_turbulence_floor_is_refused_naming_the_margin(tmp_path):
-    # the default circle's inner wingman is guaranteed 40.6 - k1 = 34.6 m/s; in severe
+    # the turbulence mission's inner wingman is guaranteed v_tilde - k1 = 43.0 m/s; in severe
     # turbulence the c172p's floor is 3 sigma_u above its stall (aircraft.autopilot_tuning)
     text = (ROOT / "missions" / "circle_turbulence_c172p.toml").read_text()
     severe = tmp_path / "severe.toml"
@@ -430,14 +430,13 @@ def test_a_formation_below_the_turbulence_floor_is_refused_naming_the_margin(tmp
         load_mission(severe)
     (key, why), = raised.value.problems
     floor_mps = turbulence_floor_mps("c172p", Turbulence.SEVERE, DEFAULT_HOME.alt_m + 280.0)
-    calm = load_mission(ROOT / "missions" / "circle_c172p.toml")
-    lowest_mps = airspeed_bounds(*_formation(calm))["right"].command_min_mps
+    moderate = load_mission(ROOT / "missions" / "circle_turbulence_c172p.toml")
+    lowest_mps = airspeed_bounds(*_formation(moderate))["right"].command_min_mps
     assert key == "vehicles[2].offset_m"
     assert f"holds at least {floor_mps:.1f} m/s at 280 m" in why
     assert f"commanded down to {lowest_mps:.1f} m/s, {floor_mps - lowest_mps:.1f} m/s below it" in why
     # in moderate turbulence the same formation stays above the floor (34.2 m/s)
     assert turbulence_floor_mps("c172p", Turbulence.MODERATE, DEFAULT_HOME.alt_m + 280.0) < lowest_mps
-    load_mission(ROOT / "missions" / "circle_turbulence_c172p.toml")
 
 
 def _formation(mission):
