@@ -41,7 +41,7 @@ from sitl.guide.commands import AircraftOutput, AirspeedRule
 from sitl.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_link, plan_connections, wait_any
 from sitl.guide.recorder import GuideRecorder, GuideResult, tally
 from sitl.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, AircraftTelemetry, WindSource
-from sitl.mission.load import Mission
+from sitl.mission.load import UNICYCLE, Mission
 from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
 from sitl.wire.framing import framer
 from sitl.wire.udp import batch_packets
@@ -162,8 +162,10 @@ class GuidanceClient:
         self._clock: GuideClock | None = None
         self._first_contact_wall: float | None = None
         self._strangers: dict[int, set[int]] = defaultdict(set)  # per link: autopilots heard that are not ours
-        # per aircraft sent a setpoint last tick: the (v, omega) it is flying toward
+        # per aircraft sent a setpoint last tick: the (v, omega) it is flying toward. An ideal
+        # vehicle (a unicycle) has no inner loop: what it flies is what is measured, exactly.
         self._flying: dict[str, tuple[float, float]] = {}
+        self._ideal = {v.name for v in mission.vehicles if v.aircraft == UNICYCLE}
 
     def close(self) -> None:
         """Close every link."""
@@ -274,10 +276,11 @@ class GuidanceClient:
             tick = flown.output.setpoint(time_s, command)
             held = flown.output.airspeed.held.value
             sent[name] = (tick.bank_rad, math.nan if held is None else held, flown.output.turn_efficiency.value)
-            # it flies the airspeed in force and the turn of the bank sent (within the roll limit)
-            flying_mps = command.airspeed_mps if held is None else held
-            self._flying[name] = (flying_mps, flown.output.turn_efficiency.value
-                                  * coordinated_turn_rate_rps(flying_mps, tick.bank_rad))
+            if name not in self._ideal:
+                # it flies the airspeed in force and the turn of the bank sent (within the roll limit)
+                flying_mps = command.airspeed_mps if held is None else held
+                self._flying[name] = (flying_mps, flown.output.turn_efficiency.value
+                                      * coordinated_turn_rate_rps(flying_mps, tick.bank_rad))
             session = flown.session
             assert session.dialect is not None
             packets = session.dialect.tick(self._mav, session.target, time_boot_ms, tick.setpoint)
