@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sitl.mission.load import load_mission  # noqa: E402
+from sitl.mission.load import MissionError, load_mission  # noqa: E402
 from sitl.runs.orchestrate import run_mission  # noqa: E402
 
 MISSIONS = [
@@ -155,7 +155,11 @@ def main() -> None:
                 text = (ROOT / "missions" / f"{name}.toml").read_text()
                 row: dict = {}
                 for case in CASES:
-                    summary = fly(in_case(text, case), tmp_path / f"{name}_{case}")
+                    try:
+                        summary = fly(in_case(text, case), tmp_path / f"{name}_{case}")
+                    except MissionError as err:  # the validator refuses it in that air: an outcome
+                        row[case] = {"refused": err.problems[0][1]}
+                        continue
                     row.setdefault("formation_type", summary["formation_type"])
                     row[case] = case_row(summary)
                 result["missions"][name] = row
