@@ -182,11 +182,10 @@ def test_statistics_need_a_sample():
         error_statistics(np.zeros(0))
 
 
-def test_the_settled_part_is_the_second_half_or_from_a_later_convergence():
+def test_the_settled_part_is_the_second_half_however_the_follower_converged():
     time_s = np.arange(11) * 0.5  # 0 .. 5 s
-    assert settled_start(time_s, 4.0) == 8  # converged late: from its convergence
-    assert settled_start(time_s, 0.0) == 5  # converged early: the second half, 2.5 s on
-    assert settled_start(time_s, 2.0) == 5
+    assert settled_start(time_s, 4.0) == 5  # converged late: still the second half, 2.5 s on
+    assert settled_start(time_s, 0.0) == 5
     assert settled_start(time_s, None) == 5  # never converged: the second half
     assert settled_start(time_s[:10], None) == 4  # an even count: the pair statistics' floor(0.5 (n - 1))
 

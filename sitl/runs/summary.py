@@ -40,10 +40,10 @@ class VehicleSummary:
 
     formation_error_final_m: RMS distance to the target over the last fifth of the run.
     formation_error_{mean,rms,p95,max}_m: the distance over the settled part, which starts
-    at settled_from_s (the second half's start, or the convergence time when that is later
-    or never came). wind_used_rms_error_mps, wind_estimate_rms_error_mps: RMS error of
-    the wind the guidance used and of its own estimate against the true wind over the
-    settled part (the second half for the root), m/s; None when the run did not record them."""
+    at settled_from_s (the run's second half, for every follower). wind_used_rms_error_mps,
+    wind_estimate_rms_error_mps: RMS error of the wind the guidance used and of its own
+    estimate against the true wind over the settled part, m/s; None when the run did not
+    record them."""
 
     name: str
     system_id: int

@@ -125,14 +125,12 @@ def convergence_time(time_s: np.ndarray, distance_m: np.ndarray, tolerance_m: fl
 
 
 def settled_start(time_s: np.ndarray, convergence_s: float | None) -> int:
-    """First row of the settled part of a run: the run's second half (the row the pair
-    statistics' second half starts at), or, for a follower that converged later, its
-    convergence time's row. Starting at the convergence time itself would put the end of
-    the join-up, still at the tolerance, into the statistics."""
-    half = (len(time_s) - 1) // 2
-    if convergence_s is None:
-        return half
-    return max(half, int(np.searchsorted(time_s, convergence_s, side="left")))
+    """First row of the settled part of a run: the start of its second half (the row the
+    pair statistics' second half starts at), whether or when the follower converged. From
+    a convergence time on would leave a follower that only just came inside the tolerance a
+    few seconds of statistics, and count the end of an early join-up as settled."""
+    del convergence_s  # one window for every follower, so their figures compare
+    return (len(time_s) - 1) // 2
 
 
 @dataclass(frozen=True)
