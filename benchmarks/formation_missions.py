@@ -82,7 +82,7 @@ def case_row(summary: dict) -> dict:
     }
 
 
-def gust_row(summary: dict, mission_text: str) -> dict:
+def gust_row(summary: dict) -> dict:
     """Per follower of the gust mission: its settled statistics and convergence time."""
     return {v["name"]: {"rms_m": round(v["formation_error_rms_m"], 3), "max_m": round(v["formation_error_max_m"], 3),
                         "final_m": round(v["formation_error_final_m"], 3)}
@@ -165,7 +165,7 @@ def main() -> None:
                 result["missions"][name] = row
                 print(name, row, file=sys.stderr)
             gust_text = (ROOT / "missions" / f"{GUST_MISSION}.toml").read_text()
-            result["gust"] = gust_row(fly(gust_text, tmp_path / GUST_MISSION), gust_text)
+            result["gust"] = gust_row(fly(gust_text, tmp_path / GUST_MISSION))
             print(GUST_MISSION, result["gust"], file=sys.stderr)
         largest = None
         for n in () if args.skip_trees else (21, 41, 61, 81, 101, 121):

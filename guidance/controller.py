@@ -156,7 +156,9 @@ class FormationController:
         guidance (``flying``: its (airspeed m/s, turn rate rad/s)) moves, for the adjoint
         orbit's velocity (20), at the velocity it is flying toward, its pose the measured one
         (docs/paper.md §9). The measured velocity carries the parent's inner-loop lag and its
-        response to the air it meets, which its follower would meet a second time."""
+        response to the air it meets, which its follower would meet a second time. When a
+        parent's source changes (it starts or stops flying our command) its rate estimates
+        restart: the two series differ by its inner loop."""
         parents = {link.parent for link in self.spec.tree.links}
         for name in parents:
             source = name in flying

@@ -50,3 +50,29 @@ def test_stamping_samples_with_the_tick_time_gives_a_staircase():
     # 8.6 % of it with these rates and window, as measured).
     unstamped = parent_estimates(stamped=False)[4:]
     assert max(abs(e - ACCELERATION_MPS2) for e in unstamped) > 0.05 * ACCELERATION_MPS2
+
+
+def test_a_parent_flying_a_command_is_given_that_velocity_and_keeps_its_measured_pose():
+    # docs/paper.md §9: the adjoint orbit's velocity (20) from what the parent flies toward
+    c = controller()
+    lead = measured_motion(0.3, 100.0, -20.0, 43.0, 0.02, sample_time_s=1.0)
+    wing = measured_motion(0.1, 40.0, -60.0, 47.0, 0.05, sample_time_s=1.0)
+    given = c.given_motions({"lead": lead, "wing": wing}, {"lead": (45.0, 0.03), "wing": (46.0, 0.01)})
+    assert (given["lead"].speed_mps, given["lead"].turn_rate_rps) == (45.0, 0.03)
+    assert given["lead"].pose == lead.pose and given["lead"].sample_time_s == 1.0
+    assert given["wing"] == wing  # not a parent: nothing follows its velocity
+    # a parent not flying a command of this guidance is taken as measured
+    assert c.given_motions({"lead": lead}, {})["lead"] == lead
+    # and the commands follow the velocity given: the wing's adjoint speed is eq. (14)'s from it
+    command = c.commands(1.0, given)["wing"]
+    assert command.target.speed_mps == pytest.approx(math.hypot(45.0 - 0.03 * 40.0, 0.03 * -50.0), rel=1e-12)
+
+
+def test_a_parents_rate_estimates_restart_when_its_velocitys_source_changes():
+    c = controller()
+    for k in range(5):  # measured: 43 m/s steady
+        measured = c.given_motions({"lead": measured_motion(0, 0, 0, 43.0, 0.0, 0.1 * k)}, {})["lead"]
+        c.with_rates("lead", 0.1 * k, measured)
+    switched = c.given_motions({"lead": measured_motion(0, 0, 0, 43.0, 0.0, 0.5)}, {"lead": (45.0, 0.0)})["lead"]
+    # the 2 m/s step between the two series is not an acceleration of 20 m/s^2
+    assert c.with_rates("lead", 0.5, switched).acceleration_mps2 == 0.0

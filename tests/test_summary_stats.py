@@ -184,10 +184,8 @@ def test_statistics_need_a_sample():
 
 def test_the_settled_part_is_the_second_half_however_the_follower_converged():
     time_s = np.arange(11) * 0.5  # 0 .. 5 s
-    assert settled_start(time_s, 4.0) == 5  # converged late: still the second half, 2.5 s on
-    assert settled_start(time_s, 0.0) == 5
-    assert settled_start(time_s, None) == 5  # never converged: the second half
-    assert settled_start(time_s[:10], None) == 4  # an even count: the pair statistics' floor(0.5 (n - 1))
+    assert settled_start(time_s) == 5  # the second half, 2.5 s on, however the follower converged
+    assert settled_start(time_s[:10]) == 4  # an even count: the pair statistics' floor(0.5 (n - 1))
 
 
 def test_the_summary_uses_the_settled_window_both_ways(tmp_path):

@@ -220,7 +220,7 @@ def vehicle_summary(
     formation = follower_figures(mission, spec.name, truth, tracks)
     settled_from_s = formation.settled_from_s
     if settled_from_s is None:
-        settled_from_s = float(truth.time_s[settled_start(truth.time_s, None)])
+        settled_from_s = float(truth.time_s[settled_start(truth.time_s)])
     used_error, estimate_error = wind_errors(truth, guidance, spec.name, settled_from_s)
     mean_m, rms_m, p95_m, max_m = formation.statistics
     min_airspeed = float(airspeed.min())

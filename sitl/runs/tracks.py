@@ -124,12 +124,11 @@ def convergence_time(time_s: np.ndarray, distance_m: np.ndarray, tolerance_m: fl
     return float(time_s[above[-1] + 1])
 
 
-def settled_start(time_s: np.ndarray, convergence_s: float | None) -> int:
+def settled_start(time_s: np.ndarray) -> int:
     """First row of the settled part of a run: the start of its second half (the row the
-    pair statistics' second half starts at), whether or when the follower converged. From
-    a convergence time on would leave a follower that only just came inside the tolerance a
-    few seconds of statistics, and count the end of an early join-up as settled."""
-    del convergence_s  # one window for every follower, so their figures compare
+    pair statistics' second half starts at), for every follower whether or when it
+    converged, so their figures compare. From a convergence time on would leave a follower
+    that only just came inside the tolerance a few seconds of statistics."""
     return (len(time_s) - 1) // 2
 
 
@@ -244,7 +243,7 @@ def follower_figures(mission: Mission, name: str, truth: Truth, tracks: dict[str
     n_ticks = len(truth.time_s)
     last_fifth = slice(int(math.floor(0.8 * (n_ticks - 1))), n_ticks)
     convergence = convergence_time(truth.time_s, distance, mission.tolerance_m)
-    first = settled_start(truth.time_s, convergence)
+    first = settled_start(truth.time_s)
     stats = error_statistics(distance[first:])
     return FollowerFigures(
         final_m=float(np.sqrt(np.mean(distance[last_fifth] ** 2))),
