@@ -62,10 +62,7 @@ def body_axes(heading_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def air_track(truth: Truth) -> np.ndarray:
-    """The truth's air-relative track angles (the unicycle headings the logger uses); a
-    record without them cannot check the logger's geometry to the bit."""
-    if not hasattr(truth, "track_rad"):
-        pytest.skip("this truth.npz has no track_rad column")
+    """The truth's air-relative track angles (the unicycle headings the logger uses)."""
     return truth.track_rad
 
 
