@@ -128,6 +128,7 @@ class JSBSimAircraft:
         self._steps = 0
         self._gusts: list[Gust] = []  # scheduled and not over, by start time
         self._pending: list[tuple[int, Gust]] = []  # (start step, gust) not yet started
+        self._engine_failed = False
         fdm = new_fdm(model, self._dt_s)
         self._fdm: FGFDMExec | None = fdm
         # Property nodes, looked up once: a node read or write costs a fraction of a
@@ -272,6 +273,17 @@ class JSBSimAircraft:
         self._pending.append((max(self._steps, round(gust.start_s / self._dt_s)), gust))
         self._pending.sort(key=lambda item: item[0])
 
+    def set_engine_failed(self, failed: bool) -> None:
+        """Cut the engine (True) or restore it (False), from the next physics step: the
+        magnetos go off (FGPiston stops the engine, and a windmilling propeller cannot
+        restart it) and the autopilot flies the airspeed with pitch (``ap/engine-failed``);
+        restored, the magnetos go on and the starter cranks a stopped propeller."""
+        fdm = self._open_fdm()
+        self._engine_failed = bool(failed)
+        fdm["propulsion/magneto_cmd"] = 0.0 if self._engine_failed else 3.0  # 3: both magnetos
+        fdm["ap/engine-failed"] = 1.0 if self._engine_failed else 0.0
+        self._state = dataclasses.replace(self._state, engine_failed=self._engine_failed)
+
     def close(self) -> None:
         """Release the JSBSim instance; the vehicle cannot fly afterwards."""
         self._state_getters = self._command_setters = ()
@@ -350,7 +362,7 @@ class JSBSimAircraft:
     def _read_state(self) -> VehicleState:
         (x_ft, y_ft, z_ft, vx_fps, vy_fps, vz_fps, lat_rad, lon_rad, psi_rad, h_sl_ft,
          vtrue_fps, track_rate_rps, h_dot_fps, phi_rad, alpha_rad, air_n_fps, air_e_fps, total_n_fps,
-         total_e_fps, total_d_fps, turb_n_fps, turb_e_fps, turb_d_fps) = [get() for get in self._state_getters]
+         total_e_fps, total_d_fps, turb_n_fps, turb_e_fps, turb_d_fps, throttle) = [g() for g in self._state_getters]
         # ECEF feet to home NED metres (rotation rows pre-scaled by FT_M, see __init__).
         (n0, n1, n2), (e0, e1, e2), offset = self._ecef_ft_to_ne
         north_m = n0 * x_ft + n1 * y_ft + n2 * z_ft - offset[0]
@@ -382,4 +394,6 @@ class JSBSimAircraft:
             turb_n_fps * FT_M,  # turbulence_north_mps
             turb_e_fps * FT_M,  # turbulence_east_mps
             (total_d_fps - turb_d_fps) * FT_M,  # wind_down_mps
+            throttle,  # throttle_norm
+            self._engine_failed,
         )

@@ -73,6 +73,7 @@ STATE_PROPERTIES = (
     "atmosphere/turb-north-fps",
     "atmosphere/turb-east-fps",
     "atmosphere/turb-down-fps",
+    "fcs/throttle-cmd-norm",  # the autopilot's throttle demand
 )
 
 _lock = threading.Lock()
@@ -263,6 +264,7 @@ def configure_autopilot(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, env: Env
     fdm["ap/gain/pitch-ki"] = tuning.pitch_ki
     fdm["ap/gain/pitch-kd"] = tuning.pitch_kd
     fdm["ap/gain/speed-protect-kp"] = tuning.speed_protect_gain
+    fdm["ap/gain/glide-speed-kp"] = tuning.glide_speed_gain
 
 
 def engage_autopilot(fdm: jsbsim.FGFDMExec, warmup_steps: int) -> None:

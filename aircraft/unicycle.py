@@ -4,7 +4,9 @@ Used to reproduce the paper exactly and as the reference implementation of the
 vehicle interface. Integration over a step is exact for a constant (v, omega). A bank
 command is flown as the coordinated turn omega = g tan(phi) / v at the flown airspeed.
 The air mass moves with the steady wind plus any gust (1-cosine, :class:`Gust`), and the
-unicycle drifts with it, integrated exactly; it has no turbulence model.
+unicycle drifts with it, integrated exactly; it has no turbulence model. With its engine
+failed it flies the same command but sinks at airspeed / glide ratio; restored, it
+climbs back at the envelope's climb limit (at once without one).
 """
 
 from __future__ import annotations
@@ -24,6 +26,10 @@ from aircraft.vehicle import (
 )
 from guidance.se2 import unicycle_displacement, wrap_angle
 
+#: Glide ratio (distance flown per height lost) of an engine-out unicycle: the Cessna
+#: 172's best glide, about 9:1 in its operating handbook (docs/aircraft.md, "Engine failure").
+DEFAULT_GLIDE_RATIO = 9.0
+
 
 class Unicycle:
     """Ideal planar vehicle: flies the clamped command exactly, altitude held at the command."""
@@ -38,9 +44,16 @@ class Unicycle:
         altitude_m: float = 0.0,
         envelope: Envelope = UNBOUNDED_UNICYCLE,
         physics_dt_s: float = 0.01,
+        glide_ratio: float = DEFAULT_GLIDE_RATIO,
     ) -> None:
         if not physics_dt_s > 0:
             raise ValueError(f"physics_dt_s must be positive, got {physics_dt_s}")
+        if not (math.isfinite(glide_ratio) and glide_ratio > 0):
+            raise ValueError(f"glide_ratio must be a positive number, got {glide_ratio!r}")
+        self.glide_ratio = glide_ratio
+        self._engine_failed = False
+        # Own altitude while off the command (gliding, or climbing back); None: at the command.
+        self._altitude_m: float | None = None
         self.name = name
         self.envelope = envelope
         self._dt_s = physics_dt_s
@@ -91,10 +104,41 @@ class Unicycle:
         self._north_m += dn + self._wind_ne_mps[0] * t + gust_n_m
         self._east_m += de + self._wind_ne_mps[1] * t + gust_e_m
         self._heading_rad = wrap_angle(self._heading_rad + w * t)
+        self._advance_altitude(t)
         self._time_s += t
         self._gusts = [g for g in self._gusts if g.end_s > self._time_s]
         self._state = None
         return self.state
+
+    def set_engine_failed(self, failed: bool) -> None:
+        """Glide (True: sink at airspeed / ``glide_ratio``) or fly on the engine again (False)."""
+        failed = bool(failed)
+        if failed and self._altitude_m is None:
+            self._altitude_m = self._flown.altitude_m
+        self._engine_failed = failed
+        self._state = None
+
+    def _advance_altitude(self, t_s: float) -> None:
+        if self._altitude_m is None:
+            return
+        if self._engine_failed:
+            self._altitude_m -= self._flown.airspeed_mps / self.glide_ratio * t_s
+            return
+        climb_mps = self.envelope.max_climb_rate_mps
+        error_m = self._flown.altitude_m - self._altitude_m
+        if climb_mps is None or abs(error_m) <= climb_mps * t_s:
+            self._altitude_m = None  # back on the command
+        else:
+            self._altitude_m += math.copysign(climb_mps * t_s, error_m)
+
+    def _climb_rate_mps(self) -> float:
+        if self._altitude_m is None:
+            return 0.0
+        if self._engine_failed:
+            return -self._flown.airspeed_mps / self.glide_ratio
+        climb_mps = self.envelope.max_climb_rate_mps
+        assert climb_mps is not None  # without a limit the climb back is instant
+        return math.copysign(climb_mps, self._flown.altitude_m - self._altitude_m)
 
     def _gust_drift_m(self, t0_s: float, t1_s: float) -> tuple[float, float]:
         """How far the gusts carry the air mass from ``t0_s`` to ``t1_s``, m (north, east)."""
@@ -130,7 +174,7 @@ class Unicycle:
             time_s=self._time_s,
             north_m=self._north_m,
             east_m=self._east_m,
-            altitude_m=self._flown.altitude_m,
+            altitude_m=self._flown.altitude_m if self._altitude_m is None else self._altitude_m,
             heading_rad=wrap_angle(self._heading_rad),
             airspeed_mps=v,
             ground_speed_mps=math.hypot(vn, ve),
@@ -138,7 +182,7 @@ class Unicycle:
             turn_rate_rps=self._flown.turn_rate_rps,
             velocity_north_mps=vn,
             velocity_east_mps=ve,
-            climb_rate_mps=0.0,
+            climb_rate_mps=self._climb_rate_mps(),
             bank_rad=self._bank_rad(),
             angle_of_attack_rad=0.0,
             track_rad=wrap_angle(self._heading_rad),
@@ -146,6 +190,7 @@ class Unicycle:
             wind_east_mps=wind_e,
             flown=self._flown,
             wind_down_mps=wind_d,
+            engine_failed=self._engine_failed,
         )
 
     def _bank_rad(self) -> float:

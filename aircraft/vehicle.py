@@ -63,7 +63,9 @@ class VehicleState:
     turbulence_north_mps, turbulence_east_mps: the turbulence part of the wind at the
     aircraft, m/s (the air moves at wind + turbulence; 0 without turbulence).
     wind_down_mps: the vertical part of the wind without turbulence (a gust's), m/s,
-    down positive.
+    down positive. throttle_norm: the inner loop's throttle demand, 0..1 (0 for a
+    vehicle without one). engine_failed: the engine is failed (no thrust; the vehicle
+    glides).
     """
 
     time_s: float
@@ -87,6 +89,8 @@ class VehicleState:
     turbulence_north_mps: float = 0.0
     turbulence_east_mps: float = 0.0
     wind_down_mps: float = 0.0
+    throttle_norm: float = 0.0
+    engine_failed: bool = False
 
     def __post_init__(self) -> None:
         isfinite = math.isfinite  # one expression on the hot path; names only when it fails
@@ -136,6 +140,11 @@ class Vehicle(Protocol):
     def schedule_gust(self, gust: Gust) -> None:
         """Blow ``gust`` (home NED axes) at its start time; raises ValueError when it starts
         before the vehicle's time or overlaps a gust already scheduled."""
+        ...
+
+    def set_engine_failed(self, failed: bool) -> None:
+        """Fail the engine (True: no thrust, the vehicle glides at its commanded airspeed,
+        sinking) or restore it (False: it climbs back to its commanded altitude)."""
         ...
 
     def close(self) -> None:

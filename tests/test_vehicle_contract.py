@@ -189,3 +189,22 @@ def test_a_bank_beyond_the_roll_limit_is_flown_at_the_limit(factory):
     flown = vehicle.command(VehicleCommand(AIRSPEED_MPS, 0.0, ALTITUDE_M, bank_rad=-1.4))
     assert flown.bank_clamped and flown.bank_rad == -limit_rad
     assert flown.turn_rate_rps == pytest.approx(-vehicle.envelope.max_turn_rate_rps(AIRSPEED_MPS))
+
+
+def test_a_failed_engine_glides_down_and_a_restored_one_climbs_back(factory):
+    vehicle = factory()
+    straight = VehicleCommand(AIRSPEED_MPS, 0.0, ALTITUDE_M)
+    before = hold(vehicle, straight, 5.0)
+    assert not before.engine_failed
+    vehicle.set_engine_failed(True)
+    assert vehicle.state.engine_failed
+    gliding = hold(vehicle, straight, 20.0)
+    # No thrust: height pays for the airspeed. A c172p glides at about 9:1 (POH best
+    # glide), so 45 m/s sinks 4-5 m/s; anything over 1 m/s says it is not holding height.
+    assert gliding.engine_failed and gliding.climb_rate_mps < -1.0
+    assert gliding.altitude_m < ALTITUDE_M - 20.0
+    assert gliding.airspeed_mps == pytest.approx(AIRSPEED_MPS, rel=0.1)  # flown, not stalled
+    vehicle.set_engine_failed(False)
+    climbing = hold(vehicle, straight, 30.0)
+    assert not climbing.engine_failed
+    assert climbing.altitude_m > gliding.altitude_m + 30.0  # 3 m/s climb limit, after a start

@@ -15,6 +15,9 @@
     ap/altitude-cmd-ft     altitude command above sea level (position/h-sl-ft)
     ap/engaged             1 once the aircraft is trimmed; the control channels do not
                            run while it is 0 (trim must see the bare aircraft)
+    ap/engine-failed       1 while the engine is failed (its magnetos off): the vertical
+                           loop flies the airspeed with pitch alone, as ArduPlane's TECS
+                           does with no thrust (TECS::_update_pitch, is_gliding)
   Limits and gains (ap/limit/*, ap/gain/*) are set per aircraft after loading
   (aircraft/autopilot_tuning.py); the values below are placeholders. The integrators
   are preset from the trim through their initial-integrator-value properties.
@@ -92,6 +95,9 @@
   <property value="1.0"> ap/gain/pitch-ki </property>
   <property value="1.0"> ap/gain/pitch-kd </property>
   <property value="1.0"> ap/gain/speed-protect-kp </property>
+  <property value="0"> ap/engine-failed </property>
+  <property value="0"> ap/gliding </property>
+  <property value="4.0"> ap/gain/glide-speed-kp </property>
   <property value="0.25"> ap/gain/ground-descent-kp </property>
   <property value="33.0"> ap/limit/ground-floor-ft </property>
 
@@ -116,6 +122,29 @@
       </clipto>
       <output> fcs/mixture-cmd-norm </output>
     </pure_gain>
+  </channel>
+
+  <!-- A restored engine whose propeller has stopped is cranked by its starter until it
+       runs (FGPiston starts it above 80 % of idle rpm); a windmilling one restarts by
+       itself once its magnetos are on. -->
+  <channel name="ap-engine" execute="ap/engaged" execrate="4">
+    <!-- Gliding: no thrust, failed or not yet restarted; the loops fly the airspeed with
+         pitch until the engine runs again. -->
+    <switch name="ap/gliding">
+      <default value="0"/>
+      <test logic="OR" value="1">
+        ap/engine-failed eq 1
+        propulsion/engine/set-running eq 0
+      </test>
+    </switch>
+    <switch name="ap/starter-cmd">
+      <default value="0"/>
+      <test logic="AND" value="1">
+        ap/engine-failed eq 0
+        propulsion/engine/set-running eq 0
+      </test>
+      <output> propulsion/starter_cmd </output>
+    </switch>
   </channel>
 
   <!-- Always runs, also before engagement, so its one-step memory is warm when the
@@ -313,6 +342,26 @@
       </clipto>
     </fcs_function>
 
+    <!-- Gliding (ap/gliding, channel ap-engine) no thrust holds the energy: the climb
+         rate keeps the airspeed at its target, glide-speed-kp ft/s of descent per ft/s
+         of airspeed deficit (the glide's sink rate settles it a little below the
+         target), never a climb beyond what the altitude asks. Unbounded otherwise. -->
+    <fcs_function name="ap/glide-climb-limit-fps">
+      <function>
+        <ifthen>
+          <eq> <property> ap/gliding </property> <value> 1 </value> </eq>
+          <product>
+            <property> ap/gain/glide-speed-kp </property>
+            <difference>
+              <property> velocities/vtrue-fps </property>
+              <property> ap/airspeed-target-fps </property>
+            </difference>
+          </product>
+          <value> 1000000 </value>
+        </ifthen>
+      </function>
+    </fcs_function>
+
     <!-- Speed protection: below the low-speed threshold (equivalent airspeed, so it
          follows the stall speed with altitude) a climb command becomes a descent that
          trades height for airspeed; above the high-speed threshold, the reverse.
@@ -331,6 +380,7 @@
           </product>
           <min>
             <property> ap/climb-rate-request-fps </property>
+            <property> ap/glide-climb-limit-fps </property>
             <product>
               <property> ap/gain/speed-protect-kp </property>
               <difference>
@@ -689,6 +739,7 @@
     <fcs_function name="ap/throttle-hold">
       <function>
         <or>
+          <eq> <property> ap/gliding </property> <value> 1 </value> </eq>
           <gt>
             <abs> <property> ap/airspeed-rate-fps2 </property> </abs>
             <property> ap/limit/speed-rate-band-fps2 </property>
@@ -705,8 +756,19 @@
       </function>
     </fcs_function>
 
+    <!-- Gliding, the throttle asks for all the power there is while the
+         aircraft is below its altitude command (ArduPlane's VFR_HUD reports this demand),
+         and its integral holds (above), so a restarted engine resumes where it was. -->
+    <switch name="ap/throttle-demand-norm">
+      <default value="ap/throttle-request-norm"/>
+      <test logic="AND" value="1">
+        ap/gliding eq 1
+        ap/altitude-cmd-ft gt position/h-sl-ft
+      </test>
+    </switch>
+
     <pure_gain name="ap/throttle-cmd-norm">
-      <input> ap/throttle-request-norm </input>
+      <input> ap/throttle-demand-norm </input>
       <gain> 1.0 </gain>
       <clipto>
         <min> 0 </min>

@@ -11,7 +11,8 @@ function it follows (ArduPlane/GCS_MAVLink_Plane.cpp, libraries/GCS_MAVLink/GCS_
   p, q, r (the gyro), from the Euler angles and their rates: r = psi' cos(phi) cos(theta)
   - theta' sin(phi), not the heading rate psi'.
 - VFR_HUD (``send_vfr_hud``): true airspeed, ground speed, heading in whole degrees,
-  throttle 0 (the vehicles report none), altitude above sea level, climb rate.
+  throttle in percent (the inner loop's demand, ``VehicleState.throttle_norm``; 0 for a
+  vehicle without a throttle), altitude above sea level, climb rate.
 - GLOBAL_POSITION_INT (``send_global_position_int``), LOCAL_POSITION_NED
   (``send_local_position``, float metres about home), GPS_RAW_INT, SYSTEM_TIME, SYS_STATUS.
 - NAV_CONTROLLER_OUTPUT (``GCS_MAVLINK_Plane::send_nav_controller_output``): the bank
@@ -193,7 +194,7 @@ class TelemetryEncoder:
             elif name == "VFR_HUD":
                 packet = _VFR_HUD.frame(
                     mav, state.airspeed_mps, state.ground_speed_mps,
-                    _int(math.degrees(state.heading_rad), -720, 720) % 360, 0,
+                    _int(math.degrees(state.heading_rad), -720, 720) % 360, _int(100.0 * state.throttle_norm, 0, 100),
                     self.home_alt_m + state.altitude_m, state.climb_rate_mps,
                 )
             elif name == "NAV_CONTROLLER_OUTPUT":
