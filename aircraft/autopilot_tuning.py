@@ -41,10 +41,11 @@ class AutopilotTuning:
     the load factor; the airspeed target never drops below floor_stall_margin * Vs (as
     equivalent airspeed); below protect_stall_margin * Vs climbs turn into descents of
     speed_protect_gain m/s per m/s of deficit, and likewise the other way above the
-    envelope's maximum airspeed plus high_speed_margin_mps. With the engine failed the
-    climb rate is at most glide_speed_gain m/s per m/s of airspeed above the target (a
-    descent below it): the airspeed is flown with pitch (docs/aircraft.md, "Engine
-    failure"). Vertical speed commands
+    envelope's maximum airspeed plus high_speed_margin_mps. Gliding (engine failed, or
+    not yet restarted) the climb-rate command is at most the sink of a glide_ratio glide
+    at the airspeed target (feed-forward) plus glide_speed_gain m/s per m/s of airspeed
+    above the target, and never a climb: the airspeed is flown with pitch
+    (docs/aircraft.md, "Engine failure"). Vertical speed commands
     never exceed max_vertical_speed_mps (nor the envelope's climb limit), and near the
     ground the descent rate is at most ground_descent_gain per second times the height
     above ground_floor_m. bank_margin_rad: the
@@ -93,6 +94,7 @@ class AutopilotTuning:
     high_speed_margin_mps: float = 3.0
     speed_protect_gain: float = 1.0
     glide_speed_gain: float = 4.0
+    glide_ratio: float = 9.0
     max_vertical_speed_mps: float = 5.0
     ground_floor_m: float = 10.0
     ground_descent_gain: float = 0.25

@@ -265,6 +265,7 @@ def configure_autopilot(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, env: Env
     fdm["ap/gain/pitch-kd"] = tuning.pitch_kd
     fdm["ap/gain/speed-protect-kp"] = tuning.speed_protect_gain
     fdm["ap/gain/glide-speed-kp"] = tuning.glide_speed_gain
+    fdm["ap/limit/glide-ratio"] = tuning.glide_ratio
 
 
 def engage_autopilot(fdm: jsbsim.FGFDMExec, warmup_steps: int) -> None:

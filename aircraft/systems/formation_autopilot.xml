@@ -98,6 +98,7 @@
   <property value="0"> ap/engine-failed </property>
   <property value="0"> ap/gliding </property>
   <property value="4.0"> ap/gain/glide-speed-kp </property>
+  <property value="9.0"> ap/limit/glide-ratio </property>
   <property value="0.25"> ap/gain/ground-descent-kp </property>
   <property value="33.0"> ap/limit/ground-floor-ft </property>
 
@@ -343,20 +344,31 @@
     </fcs_function>
 
     <!-- Gliding (ap/gliding, channel ap-engine) no thrust holds the energy: the climb
-         rate keeps the airspeed at its target, glide-speed-kp ft/s of descent per ft/s
-         of airspeed deficit (the glide's sink rate settles it a little below the
-         target), never a climb beyond what the altitude asks. Unbounded otherwise. -->
+         rate keeps the airspeed at its target, the sink of a glide-ratio glide at the
+         target (feed-forward) plus glide-speed-kp ft/s per ft/s of airspeed error (the
+         model's own glide ratio settles the airspeed a little off the target); never a
+         climb, since a climb asked of a sinking aircraft levels its wings (bank limit).
+         Unbounded otherwise. -->
     <fcs_function name="ap/glide-climb-limit-fps">
       <function>
         <ifthen>
           <eq> <property> ap/gliding </property> <value> 1 </value> </eq>
-          <product>
-            <property> ap/gain/glide-speed-kp </property>
+          <min>
+            <value> 0.0 </value>
             <difference>
-              <property> velocities/vtrue-fps </property>
-              <property> ap/airspeed-target-fps </property>
+              <product>
+                <property> ap/gain/glide-speed-kp </property>
+                <difference>
+                  <property> velocities/vtrue-fps </property>
+                  <property> ap/airspeed-target-fps </property>
+                </difference>
+              </product>
+              <quotient>
+                <property> ap/airspeed-target-fps </property>
+                <property> ap/limit/glide-ratio </property>
+              </quotient>
             </difference>
-          </product>
+          </min>
           <value> 1000000 </value>
         </ifthen>
       </function>
