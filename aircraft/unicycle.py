@@ -32,7 +32,8 @@ DEFAULT_GLIDE_RATIO = 9.0
 
 
 class Unicycle:
-    """Ideal planar vehicle: flies the clamped command exactly, altitude held at the command."""
+    """Ideal planar vehicle: flies the clamped command exactly, altitude held at the command
+    (but while its engine is failed, and climbing back after)."""
 
     def __init__(
         self,
@@ -115,6 +116,8 @@ class Unicycle:
         failed = bool(failed)
         if failed and self._altitude_m is None:
             self._altitude_m = self._flown.altitude_m
+        elif not failed and self.envelope.max_climb_rate_mps is None:
+            self._altitude_m = None  # no climb limit: back on the command at once
         self._engine_failed = failed
         self._state = None
 

@@ -176,7 +176,7 @@ def test_unicycle_without_a_climb_limit_is_back_at_once():
     unicycle.set_engine_failed(True)
     assert unicycle.advance(9.0).altitude_m == pytest.approx(80.0, abs=1e-9)
     unicycle.set_engine_failed(False)
-    assert unicycle.advance(0.01).altitude_m == 100.0
+    assert unicycle.state.altitude_m == 100.0 and unicycle.state.climb_rate_mps == 0.0
 
 
 @pytest.mark.parametrize("ratio", [0.0, -3.0, math.nan, math.inf])
