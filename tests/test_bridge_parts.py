@@ -140,6 +140,8 @@ def test_truth_recorder_grows_past_its_estimate(tmp_path):
     vehicles = [Unicycle("a", airspeed_mps=10.0), Unicycle("b", 5.0, 5.0, 1.0, 20.0, 50.0)]
     recorder = TruthRecorder(tmp_path / "truth.npz", [v.name for v in vehicles], expected_ticks=2)
     for k in range(5):
+        if k == 2:
+            vehicles[0].set_engine_failed(True)
         recorder.on_tick(0.05 * k, [v.state for v in vehicles], [k == 3, False])
         for v in vehicles:
             v.advance(0.05)
@@ -152,5 +154,7 @@ def test_truth_recorder_grows_past_its_estimate(tmp_path):
         assert getattr(truth, name).shape == (5, 2), name
     assert truth.failsafe[:, 0].tolist() == [False, False, False, True, False]
     assert truth.failsafe.dtype == bool and truth.clamped.dtype == bool
+    assert truth.engine_failed[:, 0].tolist() == [False, False, True, True, True]
+    assert not truth.engine_failed[:, 1].any() and truth.engine_failed.dtype == bool
     assert np.allclose(truth.north_m[:, 0], 10.0 * 0.05 * np.arange(5))
     assert np.all(truth.altitude_m[:, 1] == 50.0) and np.all(truth.flown_airspeed_mps[:, 1] == 20.0)

@@ -3,8 +3,9 @@
 :class:`TruthRecorder` is a tick observer that fills preallocated arrays and writes
 ``truth.npz`` on close; :func:`load_truth` reads it back. Row k holds the state at tick
 time t_k and the command being flown then. The wind columns are the wind at the
-aircraft without its turbulence (steady plus gust) and the turbulence apart, m/s; a file
-written before they existed does not load.
+aircraft without its turbulence (steady plus gust) and the turbulence apart, m/s;
+``throttle_norm`` is the inner loop's throttle demand (0..1) and ``engine_failed`` whether
+the engine is out. A file written before a column existed does not load.
 """
 
 from __future__ import annotations
@@ -39,11 +40,12 @@ STATE_FIELDS = (
     "wind_east_mps",
     "turbulence_north_mps",
     "turbulence_east_mps",
+    "throttle_norm",
 )
 #: Float columns taken from the flown command.
 #: flown_bank_rad is NaN while a track-rate command is flown.
 FLOWN_FIELDS = ("flown_airspeed_mps", "flown_turn_rate_rps", "flown_altitude_m", "flown_bank_rad")
-FLAG_FIELDS = ("clamped", "failsafe")
+FLAG_FIELDS = ("clamped", "failsafe", "engine_failed")
 #: Integer columns: ``mode``, the ArduPlane mode number flown (-1 when not told).
 INTEGER_FIELDS = ("mode",)
 ARRAY_FIELDS = STATE_FIELDS + FLOWN_FIELDS + FLAG_FIELDS + INTEGER_FIELDS
@@ -74,12 +76,14 @@ class Truth:
     wind_east_mps: np.ndarray
     turbulence_north_mps: np.ndarray
     turbulence_east_mps: np.ndarray
+    throttle_norm: np.ndarray
     flown_airspeed_mps: np.ndarray
     flown_turn_rate_rps: np.ndarray
     flown_altitude_m: np.ndarray
     flown_bank_rad: np.ndarray
     clamped: np.ndarray
     failsafe: np.ndarray
+    engine_failed: np.ndarray
     mode: np.ndarray
 
     def vehicle(self, name: str) -> int:
@@ -132,12 +136,13 @@ class TruthRecorder:
             [s.wind_east_mps for s in states],
             [s.turbulence_north_mps for s in states],
             [s.turbulence_east_mps for s in states],
+            [s.throttle_norm for s in states],
             [s.flown.airspeed_mps for s in states],
             [s.flown.turn_rate_rps for s in states],
             [s.flown.altitude_m for s in states],
             [math.nan if s.flown.bank_rad is None else s.flown.bank_rad for s in states],
         ]
-        self._flags[row] = [[s.flown.clamped for s in states], list(failsafe)]
+        self._flags[row] = [[s.flown.clamped for s in states], list(failsafe), [s.engine_failed for s in states]]
         if self._next_modes is not None:
             self._modes[row] = self._next_modes
             self._next_modes = None
