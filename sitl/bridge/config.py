@@ -8,7 +8,9 @@ from pathlib import Path
 
 from aircraft.local_frame import DEFAULT_HOME, Home
 from sitl.bridge.clock import Clock, tick_count
+from sitl.bridge.faults import Fault
 from sitl.bridge.modes import mode_named
+from sitl.bridge.radio import LinkModel
 from sitl.bridge.streams import resolve_rates_hz
 
 _POSITIVE = (
@@ -39,6 +41,8 @@ class BridgeConfig:
     0 turns a stream off.
     start_modes: each vehicle's flight mode at the start ("LOITER", "GUIDED", "CIRCLE"
     or "RTL"), in vehicle order; empty: LOITER for every vehicle.
+    link: every aircraft's radio (:mod:`sitl.bridge.radio`; the default is perfect);
+    faults: what happens to which aircraft when (:mod:`sitl.bridge.faults`).
     """
 
     duration_s: float
@@ -59,6 +63,8 @@ class BridgeConfig:
     out_dir: Path | None = None
     message_rates_hz: tuple[tuple[str, float], ...] = ()
     start_modes: tuple[str, ...] = ()
+    link: LinkModel = LinkModel()
+    faults: tuple[Fault, ...] = ()
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:
@@ -99,6 +105,12 @@ class BridgeConfig:
                 mode_named(mode)
             except ValueError as error:
                 raise ValueError(f"BridgeConfig.start_modes: {error}") from None
+        if not isinstance(self.link, LinkModel):
+            raise ValueError(f"BridgeConfig.link must be a LinkModel, got {self.link!r}")
+        faults = tuple(self.faults)
+        if not all(isinstance(f, Fault) for f in faults):
+            raise ValueError(f"BridgeConfig.faults must be Faults, got {faults!r}")
+        object.__setattr__(self, "faults", faults)
         # Frozen: the normalised values are set once, here.
         object.__setattr__(self, "clock", clock)
         object.__setattr__(self, "outputs", outputs)

@@ -24,6 +24,13 @@ with a ``mission end`` STATUSTEXT, shows that final state to the observers, and 
 its records (:mod:`sitl.bridge.records`). A TIMESYNC request (tc1 = 0) from anyone else is
 answered from system 1's autopilot with tc1 = the simulation time in ns
 (``GCS_MAVLINK::handle_timesync``). docs/mavlink.md is the contract.
+
+With a lossy or late link, or a fault that blocks one, every packet a system sends and
+every message addressed to one passes through its radio (:mod:`sitl.bridge.radio`);
+held uplink messages are acted on just before the command step (4) of the tick they are
+due at. The lockstep TIMESYNC and its answer, and the last burst, bypass the radios.
+Faults (:mod:`sitl.bridge.faults`) start and end at the start of a tick, before its burst.
+docs/links-and-faults.md says more.
 """
 
 from __future__ import annotations
@@ -39,10 +46,12 @@ from sitl.bridge.clock import Heard, Wait, tick_clock
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.control import ControlOwnership
 from sitl.bridge.failsafe import Change, FailsafeMonitor
+from sitl.bridge.faults import BLOCKS, FaultSchedule, switch_mode
 from sitl.bridge.inbound import Inbound, TickTime
 from sitl.bridge.modes import Mode, mode_named
 from sitl.bridge.observers import Observers, TickObserver
 from sitl.bridge.outcome import BridgeCounters, BridgeResult, Ignored
+from sitl.bridge.radio import Radio
 from sitl.bridge.records import RunRecords
 from sitl.bridge.reports import Reporter
 from sitl.bridge.streams import resolve_rates_hz
@@ -121,6 +130,11 @@ class Bridge:
             self._systems, self.counters, self._control, self._reporter, self._reply, self._stream_reply, self._tick
         )
         self.port: int = self._link.port
+        names = [s.name for s in self._systems]
+        self._faults = FaultSchedule(config.faults, names)
+        radio_needed = not config.link.perfect_for(names) or any(f.kind in BLOCKS for f in config.faults)
+        # no radio at all on a perfect link: the run's bytes stay those of a bridge without one
+        self._radio = Radio(config.link, names, self._faults.blocked, self.counters.link) if radio_needed else None
 
     def stop(self) -> None:
         """Ask :meth:`run` (in another thread) to finish after the current tick."""
@@ -167,9 +181,11 @@ class Bridge:
             if self._stop.is_set():
                 return k
             self._begin_tick(k / config.guidance_hz)
+            self._faults.step(self._tick.time_s, self._systems, self._switch_mode, self._reporter.record)
             self._send_burst(k, timesync=clock.sends_timesync)
             self._observe()  # after the burst: recorders work while the client computes
             self._waited(clock.serve(k, self._inbox))
+            self._deliver_held()
             self._command()
             self._advance(config.tick_s)
         return config.n_ticks
@@ -179,7 +195,7 @@ class Bridge:
         self._begin_tick(ticks / self.config.guidance_hz)
         for system in self._systems:
             system.pending.append(statustext(mavlink.MAV_SEVERITY_INFO, "mission end"))
-        self._send_burst(ticks, timesync=False)
+        self._send_burst(ticks, timesync=False, on_air=False)  # so a client hears the end
         self._observe()
         self._reporter.record(self._tick.time_s, None, "mission_end", f"mission end at {self._tick.time_s:.3f} s")
 
@@ -189,6 +205,8 @@ class Bridge:
         self._closed = True
         self.counters.datagrams_sent = self._link.datagrams_sent
         self.counters.send_errors = self._link.send_errors
+        if self._radio is not None:
+            self.counters.link_in_flight_at_end = self._radio.in_flight
         self._link.close()
         if self._records is not None:
             self._records.close()
@@ -214,9 +232,10 @@ class Bridge:
         # observers may keep the tuples; the flags list changes every tick
         self._observers.on_tick(time_s, tuple(s.state for s in systems), tuple(self._failsafe.active))
 
-    def _send_burst(self, tick: int, timesync: bool) -> None:
-        """The tick's telemetry of every system, then pending texts, then the TIMESYNC."""
-        packets: list[bytes] = []
+    def _send_burst(self, tick: int, timesync: bool, on_air: bool = True) -> None:
+        """Held packets now due, then the tick's telemetry of every system and its pending
+        texts through its radio (``on_air``), then the TIMESYNC."""
+        packets: list[bytes] = self._released()
         by_type = self.counters.telemetry_sent_by_type
         time_s, stamp_us = self._tick.time_s, self._tick.stamp_us
         for system in self._systems:
@@ -227,10 +246,10 @@ class Bridge:
             self.counters.telemetry_sent += len(own)
             if system.tlog is not None:
                 system.tlog.write_many(stamp_us, own)
-            packets.extend(own)
             if system.pending:
-                packets.extend(self._packed(system, m) for m in system.pending)
+                own.extend(self._packed(system, m) for m in system.pending)
                 system.pending.clear()
+            packets.extend(self._on_air(system, own) if on_air else own)
         if timesync:
             # Last of the burst: a client answers once it has the whole tick.
             tick_packet = _TIMESYNC.frame(self._lockstep, 0, self._tick.tick_ns)
@@ -251,12 +270,44 @@ class Bridge:
         return packet
 
     def _reply(self, system: HostedSystem, messages: Sequence[mavlink.MAVLink_message], address: Address) -> None:
-        self._outbox.setdefault(address, []).extend(self._packed(system, m) for m in messages)
+        packets = [self._packed(system, m) for m in messages]
+        self._outbox.setdefault(address, []).extend(self._on_air(system, packets, address))
 
     def _stream_reply(self, system: HostedSystem, names: Sequence[str], address: Address) -> None:
         packets = [self._record(system, name, p)
                    for name, p in zip(names, system.packets(list(names), self._tick.time_s), strict=True)]
-        self._outbox.setdefault(address, []).extend(packets)
+        self._outbox.setdefault(address, []).extend(self._on_air(system, packets, address))
+
+    # ---- the radio and the faults ----------------------------------------------------
+
+    def _on_air(self, system: HostedSystem, packets: list[bytes], address: Address | None = None) -> list[bytes]:
+        """Of ``system``'s packets to ``address`` (None: every peer), those its radio sends now."""
+        radio = self._radio
+        if radio is None:
+            return packets
+        return [p for p in packets if radio.send(system.index, self._tick.time_s, p, address)]
+
+    def _released(self) -> list[bytes]:
+        """Held downlink packets due now for every peer; those due for one peer are sent to it."""
+        if self._radio is None:
+            return []
+        everyone: list[bytes] = []
+        for address, packet in self._radio.due_packets(self._tick.time_s):
+            (everyone if address is None else self._outbox.setdefault(address, [])).append(packet)
+        self._flush_replies()
+        return everyone
+
+    def _deliver_held(self) -> None:
+        """Uplink messages due by this tick's command step, in due order."""
+        if self._radio is None:
+            return
+        for message, address in self._radio.due_messages(self._tick.time_s):
+            self._inbound.handle(message, address)
+        if self._outbox:
+            self._flush_replies()
+
+    def _switch_mode(self, system: HostedSystem, name: str) -> None:
+        switch_mode(system, name, self._tick.time_s, self.counters, self._reporter)
 
     def _flush_replies(self) -> None:
         """Send what answers the datagram just handled, a datagram or few per peer."""
@@ -311,8 +362,11 @@ class Bridge:
         for message in messages:
             if message.get_type() == "TIMESYNC":
                 heard = max(heard, self._on_timesync(message, peer.address))
-            else:
+            elif self._radio is None:
                 self._inbound.handle(message, peer.address)
+            else:
+                for heard_now in self._radio.receive(message, peer.address, self._tick.time_s, len(self._systems)):
+                    self._inbound.handle(heard_now, peer.address)
         if self._outbox:
             self._flush_replies()
         return heard

@@ -15,6 +15,13 @@ Counter names (the keys of ``counters`` in bridge.json):
 - ``telemetry_sent`` (by type in ``telemetry_sent_by_type``), ``heartbeats_received``,
   ``datagrams_received``, ``datagrams_sent``, ``send_errors``, ``lockstep_answers``,
   ``lockstep_timeouts``, ``lockstep_unwaited``.
+- ``link``: the radio (:mod:`sitl.bridge.radio`): ``link.totals.uplink`` and
+  ``link.totals.downlink`` each count ``packets`` that entered the radio, of them
+  ``lost`` (the link's loss draw), ``blocked`` (a fault: :mod:`sitl.bridge.faults`) and
+  ``delayed`` (delivered a tick or more late); ``link.by_vehicle.NAME.uplink`` (and
+  ``.downlink``) the same per vehicle. Empty and zero while no link model or fault is
+  set (nothing passes through a radio then). ``link_in_flight_at_end``: packets per
+  direction still held when the run ended, never delivered.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 
+from sitl.bridge.radio import LinkCounts
 from sitl.wire.dialect import mavlink
 
 
@@ -89,6 +97,8 @@ class BridgeCounters:
     lockstep_answers: int = 0
     lockstep_timeouts: int = 0
     lockstep_unwaited: int = 0  # ticks not waited for, the client having gone silent
+    link: LinkCounts = field(default_factory=LinkCounts)
+    link_in_flight_at_end: dict[str, int] = field(default_factory=lambda: {"uplink": 0, "downlink": 0})
 
     def ignore(self, reason: Ignored) -> None:
         """Count one thing ignored for ``reason``."""
