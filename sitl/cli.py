@@ -111,6 +111,25 @@ def _wind_line(mission) -> str:
     return f"wind {steady}, turbulence {wind.turbulence.value}{seed}, {gusts} gust{'' if gusts == 1 else 's'}"
 
 
+def _link_and_faults(mission, args: argparse.Namespace):
+    """The mission's link and faults with the command line's ``--link``, ``--fault`` and ``--mute``."""
+    from sitl.mission.links import with_command_line
+
+    return with_command_line(mission.link, mission.faults, [v.name for v in mission.vehicles], mission.duration_s,
+                             args.link, args.fault, args.mute)
+
+
+def _add_link_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--link", metavar="loss=P,latency_s=S[,jitter_s=S][,seed=N]",
+                        help="every aircraft's radio, over the mission's [link] base values (docs/links-and-faults.md)")
+    parser.add_argument("--fault", action="append", default=[], metavar="NAME:KIND[=MODE]@START[-END]",
+                        help="inject a fault: link_lost, telemetry_lost, commands_lost, mode_change[=RTL|LOITER] "
+                        "or engine_out, from START to END s (default: the end) (repeatable)")
+    parser.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
+                        help="link-loss drill: no commands reach NAME in that window "
+                        "(short for --fault NAME:commands_lost@START-END)")
+
+
 def _sitl(args: argparse.Namespace) -> int:
     from sitl.bridge.config import BridgeConfig
     from sitl.bridge.loop import Bridge
@@ -119,6 +138,11 @@ def _sitl(args: argparse.Namespace) -> int:
     from sitl.viewer.logger import RerunLogger
 
     mission = _load(args.mission)
+    try:
+        link, faults = _link_and_faults(mission, args)
+    except ValueError as err:
+        print(f"formation sitl: {err}", file=sys.stderr)
+        return 2
     observers: list = []
     rerun = _rerun_output(args, "sitl", None)
     if rerun is not None:
@@ -141,6 +165,8 @@ def _sitl(args: argparse.Namespace) -> int:
         home_alt_m=mission.home_point.alt_m,
         out_dir=Path(args.out) if args.out else None,
         start_modes=tuple(v.mode for v in mission.vehicles),
+        link=link,
+        faults=faults,
     )
     vehicles = build_vehicles(mission)
     try:
@@ -201,10 +227,16 @@ def _run(args: argparse.Namespace) -> int:
     if args.no_rerun and (args.rrd or args.connect or args.spawn):
         print("formation run: --no-rerun contradicts --rrd, --connect and --spawn", file=sys.stderr)
         return 2
+    try:
+        _link_and_faults(mission, args)  # refused here, before anything starts
+    except ValueError as err:
+        print(f"formation run: {err}", file=sys.stderr)
+        return 2
     rerun = None if args.no_rerun else _rerun_output(args, "run", out_dir / RRD_NAME)
     bar = ProgressBar(mission.duration_s)
     try:
-        result = run_mission(mission, out_dir, port=args.port, mutes=tuple(args.mute), rerun=rerun,
+        result = run_mission(mission, out_dir, port=args.port, mutes=tuple(args.mute), link=args.link,
+                             faults=tuple(args.fault), rerun=rerun,
                              progress=bar if bar.enabled else None, wind_source=args.wind_source)
     except RunError as err:
         bar.close()
@@ -257,6 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
     sitl.add_argument("--clock", choices=[c.value for c in Clock], help="override the mission's clock")
     sitl.add_argument("--speedup", type=float, help="real-time speed-up factor")
     sitl.add_argument("--out", help="folder for tlogs, truth.npz and bridge.json")
+    _add_link_flags(sitl)
     _add_rerun_flags(sitl, "write a Rerun recording of the run to PATH (.rrd)")
     sitl.add_argument("--port-file", help=argparse.SUPPRESS)
     sitl.add_argument("--progress-file", help=argparse.SUPPRESS)
@@ -278,8 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("mission", help="mission TOML file")
     run.add_argument("--out", help="run folder (default runs/MISSION_NAME)")
     run.add_argument("--port", type=int, default=0, help="bridge UDP port on 127.0.0.1 (default: a free one)")
-    run.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
-                     help="link-loss drill: no setpoints to NAME in that window")
+    _add_link_flags(run)
     _add_wind_source_flag(run)
     _add_rerun_flags(run, "where to write the Rerun recording (default RUN_FOLDER/run.rrd)")
     run.add_argument("--no-rerun", action="store_true", help="record nothing for Rerun")

@@ -96,7 +96,7 @@ def test_the_command_line_replaces_the_base_values_only():
 @pytest.mark.parametrize("text", ["loss", "loss=0.2,loss=0.3", "delay=1", "loss=x", "seed=1.5", "seed=-1",
                                   "loss=1.5", "latency_s=-0.1", "jitter_s=nan", ""])
 def test_bad_link_text_is_refused_with_what_was_expected(text):
-    with pytest.raises(ValueError, match="expected|must be"):
+    with pytest.raises(ValueError, match=r"expected|must be"):
         parse_link_text(text)
 
 
@@ -140,7 +140,7 @@ def test_jitter_reorders_packets_and_delays_stay_within_latency_plus_jitter():
     assert sorted(out) == list(range(40)) and out != sorted(out)
     radio = Radio(uniform(latency_s=0.1, jitter_s=0.3), ["a"], never_blocked, LinkCounts())
     dues = [radio.judge(0, Direction.DOWNLINK, 1.0)[1] for _ in range(500)]
-    assert 1.1 <= min(dues) and max(dues) <= 1.4 and max(dues) - min(dues) > 0.25
+    assert min(dues) >= 1.1 and max(dues) <= 1.4 and max(dues) - min(dues) > 0.25
 
 
 def test_a_message_to_every_system_is_heard_by_each_radio_on_its_own():
@@ -212,7 +212,7 @@ def test_loss_drops_packets_both_ways_and_the_counters_say_how_many(tmp_path):
 def test_the_same_seed_gives_the_same_bytes_and_another_seed_others(tmp_path):
     def heard(seed, name):
         link = uniform(0.2, 0.1, 0.2, seed=seed)
-        result, client = fly_scripted(fleet(), config(tmp_path / name, duration_s=3.0, link=link), steer)
+        _, client = fly_scripted(fleet(), config(tmp_path / name, duration_s=3.0, link=link), steer)
         return [bytes(m.get_msgbuf()) for m in client.messages], load_truth(tmp_path / name / "truth.npz")
 
     (a, truth_a), (b, truth_b), (c, _) = heard(5, "a"), heard(5, "b"), heard(6, "c")
@@ -227,7 +227,7 @@ def test_a_perfect_link_changes_nothing(tmp_path):
         result, client = fly_scripted(fleet(), config(tmp_path / name, link=link), steer)
         return result, [bytes(m.get_msgbuf()) for m in client.messages]
 
-    (plain, a), (seeded, b) = heard(LinkModel(), "plain"), heard(LinkModel(seed=77), "seeded")
+    (_, a), (seeded, b) = heard(LinkModel(), "plain"), heard(LinkModel(seed=77), "seeded")
     assert a == b
     assert seeded.counters.link.by_vehicle == {}  # nothing went through a radio
     for vehicle in ("u0", "u1"):

@@ -155,7 +155,7 @@ def test_a_run_that_never_converges_fails(tmp_path, capsys, changes):
 def test_a_run_that_ends_without_contact_fails(tmp_path, capsys):
     # the leader hears nothing from 5 s on, so it is in failsafe when the run ends; a
     # unicycle's loiter holds what it flew, so the wingman stays converged
-    code, failed = run_cli(capsys, pair_mission(tmp_path), tmp_path / "run", "--mute", "lead@5-100")
+    code, failed = run_cli(capsys, pair_mission(tmp_path), tmp_path / "run", "--mute", "lead@5-10")
     assert (code, failed) == (1, ["contact"])
     summary = summary_of(tmp_path / "run")
     assert summary["checks"]["contact"] is False and summary["ok"] is False

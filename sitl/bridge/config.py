@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from aircraft.local_frame import DEFAULT_HOME, Home
@@ -63,7 +63,7 @@ class BridgeConfig:
     out_dir: Path | None = None
     message_rates_hz: tuple[tuple[str, float], ...] = ()
     start_modes: tuple[str, ...] = ()
-    link: LinkModel = LinkModel()
+    link: LinkModel = field(default_factory=LinkModel)
     faults: tuple[Fault, ...] = ()
 
     def __post_init__(self) -> None:

@@ -120,15 +120,15 @@ def fault_problems(faults: Sequence[Fault], flown: Sequence[str], duration_s: fl
         if fault.vehicle not in flown:
             problems.append((k, "vehicle", f"expected a flown vehicle ({', '.join(flown)}), got {fault.vehicle!r}"))
         if math.isfinite(duration_s) and fault.start_s >= duration_s:
-            problems.append((k, "start_s", f"expected a start before the run ends ({duration_s:g} s), "
-                             f"got {fault.start_s:g}"))
+            why = f"expected a start before the run ends ({duration_s:g} s), got {fault.start_s:g}"
+            problems.append((k, "start_s", why))
         if math.isfinite(duration_s) and fault.end_s is not None and fault.end_s > duration_s + _EPSILON_S:
             problems.append((k, "end_s", f"expected an end by the run's end ({duration_s:g} s), got {fault.end_s:g}"))
         for j in range(k):
             other = faults[j]
             if (other.vehicle, other.kind) == (fault.vehicle, fault.kind) and _overlap(other, fault):
-                problems.append((k, "start_s", f"overlaps fault {j} ({other.shown}): one {fault.kind.value} "
-                                 f"of {fault.vehicle} at a time"))
+                why = f"overlaps fault {j} ({other.shown}): one {fault.kind.value} of {fault.vehicle} at a time"
+                problems.append((k, "start_s", why))
     return problems
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from guidance.controller import FormationSpec, LeaderFrame
 from guidance.formation import Classification
 from sitl.mission.checks import WindCase, build_tree, check_formation, check_turbulence_floor, check_wind
+from sitl.mission.links import check_faults, check_link, read_faults, read_link
 from sitl.mission.reader import Reader
 from sitl.mission.schema import (
     TOP_KEYS,
@@ -70,9 +71,13 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     sitl = read_sitl(r, data)
     leader = read_leader(r, data)
     fleet = read_vehicles(r, data, leader)
+    link, faults = read_link(r, data), read_faults(r, data)
     tree = build_tree(r, fleet) if fleet.names_ok else None  # a name fault would garble every tree message
     if fleet.names_ok:
         check_wind(r, wind, fleet, leader.name if leader.virtual else None)
+        flown = [v.name for v in fleet.specs]
+        check_link(r, link, flown)
+        check_faults(r, faults, flown, header.duration_s)
     ground_root = leader.virtual and leader.frame is LeaderFrame.GROUND
     wind_mps = wind.speed_mps if math.isfinite(wind.speed_mps) else 0.0  # a wrong wind is already reported
 
@@ -102,4 +107,6 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         home_point=home,
         description=header.description,
         leader_frame=leader.frame,
+        link=link,
+        faults=faults,
     )

@@ -18,6 +18,12 @@ the keys each TOML table accepts.
                 mode ("LOITER" | "GUIDED" | "CIRCLE" | "RTL", the ArduPlane flight mode the
                 aircraft starts in, airborne; default LOITER about its start point);
                 unicycles may add min_airspeed_mps, max_airspeed_mps
+    [link]      loss (0..1), latency_s, jitter_s (s, >= 0), seed; [link.uplink] and [link.downlink]
+                (loss, latency_s, jitter_s of one direction); [link.vehicles.NAME] (the same keys and
+                its own uplink/downlink), for flown vehicles (:mod:`sitl.mission.links`)
+    [[faults]]  vehicle, kind ("link_lost" | "telemetry_lost" | "commands_lost" | "mode_change" |
+                "engine_out"), start_s, end_s (optional: to the end), mode ("RTL" | "LOITER",
+                mode_change only; default RTL)
 
 Every default lives in one dataclass: the home point in :class:`aircraft.local_frame.Home`,
 the clock in :class:`sitl.bridge.clock.Clock`, the hold speed in
@@ -38,13 +44,15 @@ from guidance.formation import AirspeedBounds, Classification, airspeed_bounds
 from guidance.se2 import Pose
 from guidance.tree import FormationTree
 from sitl.bridge.clock import Clock
+from sitl.bridge.faults import Fault
+from sitl.bridge.radio import LinkModel
 
 UNICYCLE = "unicycle"
 #: The ArduPlane flight modes an aircraft may start in (the bridge flies these).
 START_MODES = ("LOITER", "GUIDED", "CIRCLE", "RTL")
 DEFAULT_START_MODE = "LOITER"
 
-TOP_KEYS = {"mission", "rates", "gains", "wind", "home", "sitl", "leader", "vehicles"}
+TOP_KEYS = {"mission", "rates", "gains", "wind", "home", "sitl", "leader", "vehicles", "link", "faults"}
 MISSION_KEYS = {"name", "description", "duration_s", "tolerance_m", "clock", "speedup"}
 RATE_KEYS = {"physics_hz", "guidance_hz", "telemetry_hz"}
 GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps"}
@@ -52,6 +60,10 @@ WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "independent_turbule
 GUST_KEYS = {"start_s", "duration_s", "north_mps", "east_mps", "down_mps", "ramp_s", "vehicles"}
 HOME_KEYS = {"lat_deg", "lon_deg", "alt_m"}
 SITL_KEYS = {"bind", "outputs", "failsafe_timeout_s"}
+LINK_DIRECTION_KEYS = {"loss", "latency_s", "jitter_s"}
+LINK_VEHICLE_KEYS = LINK_DIRECTION_KEYS | {"uplink", "downlink"}
+LINK_KEYS = LINK_VEHICLE_KEYS | {"seed", "vehicles"}
+FAULT_KEYS = {"vehicle", "kind", "start_s", "end_s", "mode"}
 LEADER_KEYS = {
     "name", "virtual", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m", "frame",
 }
@@ -168,6 +180,7 @@ class Mission:
     """A loaded, validated mission.
 
     home_point is the origin of the local frame; ``home`` gives it as (lat_deg, lon_deg, alt_m).
+    link: every aircraft's radio ([link]); faults: the [[faults]] injected.
     """
 
     path: str
@@ -187,6 +200,8 @@ class Mission:
     description: str = ""
     leader_frame: LeaderFrame = LeaderFrame.GROUND
     extras: dict[str, Any] = field(default_factory=dict)
+    link: LinkModel = field(default_factory=LinkModel)
+    faults: tuple[Fault, ...] = ()
 
     @property
     def wind_ne_mps(self) -> tuple[float, float]:

@@ -112,6 +112,8 @@ def run_mission(
     out_dir: Path,
     port: int = 0,
     mutes: tuple[str, ...] = (),
+    link: str | None = None,
+    faults: tuple[str, ...] = (),
     extra_bridge_args: tuple[str, ...] = (),
     rerun: RerunOutput | bool | None = True,
     progress: Callable[[float, float], None] | None = None,
@@ -119,6 +121,8 @@ def run_mission(
 ) -> RunResult:
     """Fly ``mission`` with a bridge and a guidance process; write summary.json into ``out_dir``.
 
+    mutes, link, faults: ``--mute``, ``--link`` and ``--fault`` values for the bridge
+    (docs/links-and-faults.md); a mute is a ``commands_lost`` fault there.
     wind_source: where the guidance takes each aircraft's wind from (``formation guide
     --wind-source``: auto, message, estimate or none).
     rerun: True (the default) records ``out_dir/run.rrd``; a :class:`RerunOutput` says
@@ -130,7 +134,8 @@ def run_mission(
     output = rerun_output(out_dir, rerun)
     rerun_args = output.sitl_args() if output is not None else ()
     progress_args = ("--progress-file", str(progress_file)) if progress is not None else ()
-    mute_args = [a for m in mutes for a in ("--mute", m)]
+    link_args = [a for m in mutes for a in ("--mute", m)] + [a for f in faults for a in ("--fault", f)]
+    link_args += ["--link", link] if link is not None else []
     env = {**os.environ, "PYTHONUNBUFFERED": os.environ.get("PYTHONUNBUFFERED", "1")}
     wall_start = time.perf_counter()
     processes: list[subprocess.Popen[bytes]] = []
@@ -140,14 +145,15 @@ def run_mission(
         try:
             bridge = subprocess.Popen(
                 _command("sitl", mission.path, "--out", str(out_dir), "--bind", f"127.0.0.1:{port}",
-                         "--port-file", str(port_file), *rerun_args, *progress_args, *extra_bridge_args),
+                         "--port-file", str(port_file), *rerun_args, *progress_args, *link_args,
+                         *extra_bridge_args),
                 stdout=subprocess.DEVNULL, stderr=bridge_log, env=env,
             )
             processes.append(bridge)
             bound = _bound_port(bridge, port_file, out_dir / "bridge.log")
             guide = subprocess.Popen(
                 _command("guide", mission.path, "--connect", f"udpout:127.0.0.1:{bound}", "--out", str(out_dir),
-                         *mute_args, "--wind-source", wind_source),
+                         "--wind-source", wind_source),
                 stdout=subprocess.DEVNULL, stderr=guide_log, env=env,
             )
             processes.append(guide)
