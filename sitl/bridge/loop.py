@@ -112,6 +112,11 @@ class Bridge:
         self._reporter = Reporter(self._observers)
         self.events = self._reporter.events
         self.counters = BridgeCounters()
+        names = [s.name for s in self._systems]
+        self._faults = FaultSchedule(config.faults, names)
+        radio_needed = not config.link.perfect_for(names) or any(f.kind in BLOCKS for f in config.faults)
+        # no radio at all on a perfect link: the run's bytes stay those of a bridge without one
+        self._radio = Radio(config.link, names, self._faults.blocked, self.counters.link) if radio_needed else None
         self._failsafe = FailsafeMonitor([not s.autopilot.commanded(0.0) for s in self._systems])
         self._control = ControlOwnership(self._failsafe.all_active)
         self._clock = tick_clock(
@@ -130,11 +135,6 @@ class Bridge:
             self._systems, self.counters, self._control, self._reporter, self._reply, self._stream_reply, self._tick
         )
         self.port: int = self._link.port
-        names = [s.name for s in self._systems]
-        self._faults = FaultSchedule(config.faults, names)
-        radio_needed = not config.link.perfect_for(names) or any(f.kind in BLOCKS for f in config.faults)
-        # no radio at all on a perfect link: the run's bytes stay those of a bridge without one
-        self._radio = Radio(config.link, names, self._faults.blocked, self.counters.link) if radio_needed else None
 
     def stop(self) -> None:
         """Ask :meth:`run` (in another thread) to finish after the current tick."""
