@@ -112,7 +112,8 @@ def test_link_lost_silences_the_aircraft_and_its_commands_are_not_flown():
     assert blocked["uplink"]["blocked"] == 20  # one roll target a tick for 1 s
     assert blocked["downlink"]["blocked"] > 0 and result.counters.link.by_vehicle["u0"]["uplink"]["blocked"] == 0
     assert result.counters.attitude_targets_flown == 2 * 60 - 20
-    assert events(result, "u1")[:2] == [(1.0, "fault_start", "link_lost until 2 s"), (2.0, "fault_end", "link_lost ends")]
+    assert events(result, "u1")[:2] == [(1.0, "fault_start", "link_lost until 2 s"),
+                                        (2.0, "fault_end", "link_lost ends")]
 
 
 @pytest.mark.sitl
@@ -182,7 +183,7 @@ def test_engine_out_fails_the_engine_at_the_start_and_restores_it_at_the_end():
 @pytest.mark.xfail(not hasattr(Unicycle, "set_engine_failed"), raises=AttributeError, strict=True,
                    reason="Vehicle.set_engine_failed is not in aircraft/ yet")
 def test_engine_out_brings_a_unicycle_down(tmp_path):
-    result, _ = fly_scripted(fleet(), config([Fault("u1", FaultKind.ENGINE_OUT, START_S)], tmp_path), steer)
+    fly_scripted(fleet(), config([Fault("u1", FaultKind.ENGINE_OUT, START_S)], tmp_path), steer)
     truth = load_truth(tmp_path / "truth.npz")
     end = truth.time_s >= 2.9
     assert truth.altitude_m[end, 1][0] < 300.0 - 1.0 and abs(truth.altitude_m[end, 0][0] - 300.0) < 1e-6
