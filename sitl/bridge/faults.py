@@ -159,12 +159,17 @@ class FaultSchedule:
         self.faults = tuple(faults)
         self._index = [index[f.vehicle] for f in self.faults]
         self._started = [False] * len(self.faults)
+        # the link faults of each (vehicle, direction): a radio asks for every packet
+        self._blocking: dict[tuple[int, Direction], list[Fault]] = {}
+        for i, fault in zip(self._index, self.faults, strict=True):
+            for direction in BLOCKS.get(fault.kind, ()):
+                self._blocking.setdefault((i, direction), []).append(fault)
         self._ended = [False] * len(self.faults)
 
     def blocked(self, index: int, direction: Direction, time_s: float) -> bool:
         """Whether a fault blocks vehicle ``index``'s ``direction`` at ``time_s``."""
-        return any(i == index and direction in BLOCKS.get(f.kind, ()) and f.active(time_s)
-                   for i, f in zip(self._index, self.faults, strict=True))
+        faults = self._blocking.get((index, direction))
+        return faults is not None and any(f.active(time_s) for f in faults)
 
     def step(self, time_s: float, systems: Sequence[HostedSystem], switch: SwitchMode, record: Record) -> None:
         """Start and end the faults due by ``time_s``: act on the aircraft and record each."""

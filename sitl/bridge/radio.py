@@ -190,14 +190,19 @@ class LinkCounts:
 
     def count(self, name: str, direction: Direction, verdict: Verdict) -> None:
         """Count one packet of ``name``'s ``direction`` and what became of it."""
-        mine = self.by_vehicle.setdefault(name, {d.value: _no_counts() for d in Direction})[direction.value]
+        if name not in self.by_vehicle:
+            self.by_vehicle[name] = {d.value: _no_counts() for d in Direction}
+        mine = self.by_vehicle[name][direction.value]
         total = self.totals[direction.value]
-        keys = ["packets"]
+        mine["packets"] += 1
+        total["packets"] += 1
         if verdict is not Verdict.NOW:
-            keys.append({Verdict.LATER: "delayed", Verdict.LOST: "lost", Verdict.BLOCKED: "blocked"}[verdict])
-        for key in keys:
+            key = _COUNTED[verdict]
             mine[key] += 1
             total[key] += 1
+
+
+_COUNTED = {Verdict.LATER: "delayed", Verdict.LOST: "lost", Verdict.BLOCKED: "blocked"}
 
 
 #: (vehicle index, direction, time s) -> whether a fault blocks that direction then.
