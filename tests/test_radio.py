@@ -233,3 +233,19 @@ def test_a_perfect_link_changes_nothing(tmp_path):
     for vehicle in ("u0", "u1"):
         assert (tmp_path / "plain" / f"{vehicle}.tlog").read_bytes() == \
             (tmp_path / "seeded" / f"{vehicle}.tlog").read_bytes()
+
+
+@pytest.mark.sitl
+@pytest.mark.parametrize(("latency_s", "ticks"), [(0.1, 2), (0.25, 5)])
+def test_a_reply_is_late_like_the_telemetry(latency_s, ticks):
+    sent_tick = 20
+
+    def script(time_s, view):
+        return [change_speed(1, 50.0)] if view.tick == sent_tick + 1 else []
+
+    link = uniform(latency_s=latency_s, uplink=LinkSettings(latency_s=0.0))
+    _, client = fly_scripted(fleet(), config(duration_s=2.0, link=link), script)
+    acked = [k for k, burst in enumerate(bursts(client)) if any(m.get_type() == "COMMAND_ACK" for m in burst)]
+    # handled at tick 20, so sent at once it would come before the burst of tick 21; late, it goes
+    # to its sender with the burst of the first tick at or after t + latency
+    assert acked == [sent_tick + ticks]
