@@ -249,3 +249,15 @@ def test_a_reply_is_late_like_the_telemetry(latency_s, ticks):
     # handled at tick 20, so sent at once it would come before the burst of tick 21; late, it goes
     # to its sender with the burst of the first tick at or after t + latency
     assert acked == [sent_tick + ticks]
+
+
+@pytest.mark.sitl
+def test_jitter_reorders_what_the_client_hears():
+    link = uniform(latency_s=0.05, jitter_s=0.3)
+    _, client = fly_scripted(fleet(), config(duration_s=3.0, link=link), steer)
+    stamps = [m.time_boot_ms for m in client.messages
+              if m.get_type() == "LOCAL_POSITION_NED" and m.get_srcSystem() == 1]
+    assert stamps != sorted(stamps)
+    assert len(set(stamps)) == len(stamps)  # each heard once
+    # all sent by 3 s - (latency + jitter) arrived before the run ended at 3 s
+    assert set(range(0, 2650 + 1, 50)) <= set(stamps)
