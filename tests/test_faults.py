@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aircraft.envelope import envelope_for
-from aircraft.unicycle import Unicycle
+from aircraft.unicycle import DEFAULT_GLIDE_RATIO, Unicycle
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.faults import Fault, FaultKind, FaultSchedule, fault_problems, parse_fault, parse_mute
 from sitl.bridge.loop import Bridge
@@ -180,13 +180,18 @@ def test_engine_out_fails_the_engine_at_the_start_and_restores_it_at_the_end():
 
 
 @pytest.mark.sitl
-@pytest.mark.xfail(not hasattr(Unicycle, "set_engine_failed"), raises=AttributeError, strict=True,
-                   reason="Vehicle.set_engine_failed is not in aircraft/ yet")
 def test_engine_out_brings_a_unicycle_down(tmp_path):
     fly_scripted(fleet(), config([Fault("u1", FaultKind.ENGINE_OUT, START_S)], tmp_path), steer)
     truth = load_truth(tmp_path / "truth.npz")
-    end = truth.time_s >= 2.9
-    assert truth.altitude_m[end, 1][0] < 300.0 - 1.0 and abs(truth.altitude_m[end, 0][0] - 300.0) < 1e-6
+    gliding = truth.time_s >= START_S
+    # a unicycle with a dead engine sinks at airspeed / DEFAULT_GLIDE_RATIO from the fault on
+    sink_mps = truth.airspeed_mps[gliding, 1] / DEFAULT_GLIDE_RATIO
+    expected_m = 300.0 - sink_mps * (truth.time_s[gliding] - START_S)
+    assert np.allclose(truth.altitude_m[gliding, 1], expected_m, atol=1e-9)
+    # row k is the state at t_k, recorded before the tick's faults act: the flag shows from the next row
+    failed = truth.time_s > START_S + 1e-9
+    assert truth.engine_failed[failed, 1].all() and not truth.engine_failed[~failed, 1].any()
+    assert np.all(truth.altitude_m[:, 0] == 300.0) and not truth.engine_failed[:, 0].any()
 
 
 def test_a_bridge_refuses_faults_of_vehicles_it_does_not_host():
