@@ -6,6 +6,14 @@ needs the parent's v_j' and omega_j' (eq. (9) differentiated). Telemetry carries
 line through the samples of the last ``window_s`` seconds: a short window keeps the
 lag small (about half the window), a line through several samples keeps quantisation
 and float32 noise out.
+
+Samples come when telemetry does: at irregular times, with some lost. The least-squares
+line takes them by their own times, so uneven spacing needs nothing more. A gap longer than
+the window leaves only the newest sample inside it; the one before the gap is kept with it,
+so the slope is the secant across the gap, up to ``max_gap_s``; after a longer silence the
+estimate restarts (no slope from one sample: :attr:`RateEstimator.count` says how many it
+has). A repeated time replaces the sample (a duplicated packet changes nothing); a time
+that goes back starts a new run.
 """
 
 from __future__ import annotations
@@ -21,10 +29,12 @@ class RateEstimator:
     the sums never lose precision to large times.
     """
 
-    def __init__(self, window_s: float = 0.5) -> None:
+    def __init__(self, window_s: float = 0.5, max_gap_s: float | None = None) -> None:
         if not window_s > 0:
             raise ValueError(f"window_s must be positive, got {window_s!r}")
         self.window_s = window_s
+        #: Longest gap, s, bridged by the secant; beyond it the estimate restarts (default 4 windows).
+        self.max_gap_s = 4.0 * window_s if max_gap_s is None else max_gap_s
         self._samples: deque[tuple[float, float]] = deque()
         self._rebase(0.0)
 
@@ -41,18 +51,23 @@ class RateEstimator:
         self._stt += sign * t * t
         self._stv += sign * t * value
 
+    @property
+    def count(self) -> int:
+        """How many samples the estimate rests on (under 2: no slope yet)."""
+        return len(self._samples)
+
     def update(self, time_s: float, value: float) -> float:
         """Add a sample (a repeated time replaces the last one); returns the slope, units/s."""
         samples = self._samples
-        if samples and time_s <= samples[-1][0]:
-            if time_s < samples[-1][0]:
-                samples.clear()  # time went back: a new run
-                self._rebase(time_s)
-            else:
-                self._add(*samples.pop(), -1.0)
+        if samples and (time_s < samples[-1][0] or time_s - samples[-1][0] > self.max_gap_s):
+            samples.clear()  # time went back (a new run), or too long a silence to bridge
+            self._rebase(time_s)
+        elif samples and time_s == samples[-1][0]:
+            self._add(*samples.pop(), -1.0)
         samples.append((time_s, value))
         self._add(time_s, value, 1.0)
-        while time_s - samples[0][0] > self.window_s:
+        # keep the last sample before a gap longer than the window: the slope is the secant across it
+        while len(samples) > 2 and time_s - samples[0][0] > self.window_s:
             self._add(*samples.popleft(), -1.0)
         if time_s - self._reference_s > 10.0 * self.window_s:
             self._rebase(samples[0][0])  # also clears the rounding the subtractions left

@@ -6,10 +6,13 @@ chi = atan2(v_east, v_north) turns at the rate the formation law means, so guida
 takes omega as the slope of chi over the samples of the last ``window_s`` seconds
 (:class:`guidance.rates.RateEstimator`), with chi unwrapped so a track that crosses
 +-pi does not jump by 2 pi. Samples are stamped with the time they were measured and
-may come at irregular intervals. In wind, feed it the velocity through the air (ground
-velocity less the wind, :mod:`guidance.wind`): the unicycle's omega is the rate of the
-air-relative track, which a constant wind leaves alone but which the course over ground
-does not follow (its rate varies around a turn).
+may come at irregular intervals, with gaps: across a gap longer than the window the rate
+is the secant of the unwrapped track (its turn count is right while the vehicle turns less
+than pi in the gap, far longer than any gap a parent is still followed across), and after
+a silence too long to bridge the last estimate stands until a second sample comes. In wind,
+feed it the velocity through the air (ground velocity less the wind, :mod:`guidance.wind`):
+the unicycle's omega is the rate of the air-relative track, which a constant wind leaves
+alone but which the course over ground does not follow (its rate varies around a turn).
 """
 
 from __future__ import annotations
@@ -40,11 +43,14 @@ class TrackRateEstimator:
         if math.hypot(velocity_north_mps, velocity_east_mps) < self.min_speed_mps:
             return self.turn_rate_rps
         course_rad = math.atan2(velocity_east_mps, velocity_north_mps)
-        if time_s < self._last_time_s or not math.isfinite(self._last_time_s):
+        went_back = time_s < self._last_time_s
+        if went_back or not math.isfinite(self._last_time_s):
             self._unwrapped_rad = course_rad  # first sample, or time went back: a new run
         else:
             self._unwrapped_rad += wrap_angle(course_rad - self._last_course_rad)
         self._last_time_s = time_s
         self._last_course_rad = course_rad
-        self.turn_rate_rps = self._rate.update(time_s, self._unwrapped_rad)
+        rate = self._rate.update(time_s, self._unwrapped_rad)
+        if self._rate.count >= 2 or went_back:
+            self.turn_rate_rps = rate  # else one sample after a long silence: the last estimate stands
         return self.turn_rate_rps

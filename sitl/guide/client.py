@@ -38,6 +38,7 @@ from guidance.wind import mean_wind
 from sitl.bridge.clock import LOCKSTEP_SPIN_S, Clock
 from sitl.guide.autopilot import AutopilotSession, HandshakeError, Phase, Timing
 from sitl.guide.commands import AircraftOutput, AirspeedRule
+from sitl.guide.latency import LatencyCompensation
 from sitl.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_link, plan_connections, wait_any
 from sitl.guide.recorder import GuideRecorder, GuideResult, tally
 from sitl.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, AircraftTelemetry, WindSource
@@ -132,6 +133,7 @@ class GuidanceClient:
         self._rule = airspeed_rule or AirspeedRule()
         timing = timing or Timing()
         self._controller = FormationController(mission.formation)
+        self._latency = LatencyCompensation()
         self._root = mission.tree.root.name
         self._root_hold = RootHeadingHold(mission.formation.profile, mission.formation.gains)
         self._leader = (VirtualLeader(mission.formation.profile, mission.virtual_root, mission.leader_frame)
@@ -258,7 +260,8 @@ class GuidanceClient:
             self._leader.advance_to(max(time_s, self._leader.time_s), wind)
             motions[self._root] = self._leader.motion()
         motions = self._controller.given_motions(motions, self._flying)
-        commands = self._controller.commands(time_s, motions)
+        used = self._latency.motions_at_action(time_s, motions, self._controller, self._clock is GuideClock.LOCKSTEP)
+        commands = self._controller.commands(time_s, used)
         root = self._aircraft.get(self._root)
         if root is not None and root.session.commandable and self._root in motions:
             turn_rate = self._root_hold.turn_rate_rps(time_s, motions[self._root].heading_rad)
@@ -398,6 +401,7 @@ class GuidanceClient:
         """guidance.npz and guidance.json into the output folder, if there is one."""
         self.result.clock = "" if self._clock is None else self._clock.value
         tally(self.result, {name: (a.session, a.output) for name, a in self._aircraft.items()})
+        self._latency.report(self.result, {name: a.telemetry for name, a in self._aircraft.items()})
         if self._out_dir is None:
             return
         self._out_dir.mkdir(parents=True, exist_ok=True)

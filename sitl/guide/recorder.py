@@ -40,7 +40,11 @@ class GuideResult:
     answers but ACCEPTED, plus the unanswered. released: aircraft someone else took out of
     the commanded mode ({"time_s", "mode"}). aircraft: per aircraft, the dialect and the
     parameters read. error: why the guidance stopped early, if it did. lost_contact: the
-    endpoint went silent before the end.
+    endpoint went silent before the end. telemetry_reordered, telemetry_repeated: telemetry
+    dropped for being older than what was held, and duplicates ignored
+    (:class:`sitl.guide.telemetry.AircraftTelemetry`); stale_motions: aircraft-ticks whose
+    sample was too old to fly against; link_delay_s: per aircraft, the last one-way delay
+    estimate, s (:mod:`sitl.guide.latency`).
     """
 
     ticks: int = 0
@@ -52,6 +56,9 @@ class GuideResult:
     telemetry_received: int = 0
     datagrams_undecoded: int = 0
     autopilot_timesync_requests: int = 0
+    telemetry_reordered: int = 0
+    telemetry_repeated: int = 0
+    stale_motions: int = 0
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
     lost_contact: bool = False
@@ -60,6 +67,7 @@ class GuideResult:
     commands: dict[str, dict[str, dict[str, int]]] = field(default_factory=dict)
     released: dict[str, dict[str, Any]] = field(default_factory=dict)
     aircraft: dict[str, dict[str, Any]] = field(default_factory=dict)
+    link_delay_s: dict[str, float] = field(default_factory=dict)
 
 
 class GuideRecorder:

@@ -12,6 +12,15 @@ psi' cos(phi), not the turn rate of eq. (1), so it is not read.
 A LOCAL_POSITION_NED sample is taken in (wind, track, estimate) when the next one comes or
 when guidance asks for the motion, whichever is first, so the ATTITUDE and VFR_HUD of the
 same instant have had the chance to arrive.
+
+Telemetry is taken by its own time. A link may lose, delay, duplicate and reorder packets:
+a LOCAL_POSITION_NED or ATTITUDE older (by time_boot_ms) than the one held is dropped and
+counted (``reordered``), one of the same time is a duplicate and ignored (``repeated``), so
+the state never moves back in time. VFR_HUD and WIND carry no time: each is stamped with
+the time_boot_ms of the timestamped message that came just before it, which is the
+LOCAL_POSITION_NED or ATTITUDE of its own instant (the autopilot sends them together, in
+that order, and a link delays or loses a datagram whole), and is dropped as reordered when
+that stamp is older than the held one's.
 """
 
 from __future__ import annotations
@@ -79,8 +88,9 @@ class AircraftTelemetry:
     """The newest LOCAL_POSITION_NED, ATTITUDE, VFR_HUD and WIND of one system, its wind and
     its air-relative track and track rate."""
 
-    __slots__ = ("_message_wind", "_pending", "_wind_time_s", "attitude", "estimator", "local", "observation",
-                 "source", "track", "vfr", "wind_fresh_s", "with_velocity")
+    __slots__ = ("_context_ms", "_message_wind", "_pending", "_vfr_ms", "_wind_time_s", "attitude", "estimator",
+                 "local", "observation", "reordered", "repeated", "source", "track", "vfr", "wind_fresh_s",
+                 "with_velocity")
 
     def __init__(
         self,
@@ -103,19 +113,31 @@ class AircraftTelemetry:
         self._wind_time_s = -math.inf
         self._pending = False
         self.with_velocity = with_velocity
+        #: Messages dropped for being older than the one held, and duplicates ignored.
+        self.reordered = 0
+        self.repeated = 0
+        self._context_ms = -1  # time_boot_ms of the newest-received timestamped message: VFR_HUD's and WIND's time
+        self._vfr_ms = -1
 
     def on_message(self, message: Any, msg_id: int) -> bool:
         """Keep ``message`` if it is one of the streams read; returns whether it was."""
         if msg_id == ID_LOCAL:
-            if self.local is None or message.time_boot_ms != self.local.time_boot_ms:
+            if self._is_newer(message, self.local):
                 self._take_sample()
                 self._pending = True
-            self.local = message
+                self.local = message
         elif msg_id == ID_ATTITUDE:
-            self.attitude = message
+            if self._is_newer(message, self.attitude):
+                self.attitude = message
         elif msg_id == ID_VFR:
-            self.vfr = message
+            if self._context_ms < self._vfr_ms:
+                self.reordered += 1
+            else:
+                self.vfr, self._vfr_ms = message, self._context_ms
         elif msg_id == ID_WIND:
+            if self._context_ms / 1000.0 < self._wind_time_s:
+                self.reordered += 1
+                return True
             try:
                 self._message_wind = wind_from_message(message.direction, message.speed)
             except ValueError:
@@ -124,6 +146,17 @@ class AircraftTelemetry:
         else:
             return False
         return True
+
+    def _is_newer(self, message: Any, held: Any) -> bool:
+        """Whether ``message`` is later than ``held`` by time_boot_ms; counts it when not."""
+        self._context_ms = int(message.time_boot_ms)
+        if held is None or message.time_boot_ms > held.time_boot_ms:
+            return True
+        if message.time_boot_ms == held.time_boot_ms:
+            self.repeated += 1
+        else:
+            self.reordered += 1
+        return False
 
     def motion(self) -> Motion | None:
         """The aircraft as guidance sees it, once LOCAL_POSITION_NED, ATTITUDE and VFR_HUD
