@@ -258,6 +258,6 @@ def test_over_a_lossy_late_link_prediction_keeps_the_formation():
     predicted = fly(0.2, 0.2, 0.05, compensate=True)
     p, u, c = (float(np.sqrt(np.mean(e[settled] ** 2))) for e in (perfect, plain, predicted))
     print(f"rms error settled: perfect {p:.3f} m, 20 % / 200 ms plain {u:.3f} m, predicted {c:.3f} m")
-    assert max(predicted[settled]) < 5.0  # the mission's tolerance: never loses a follower
+    assert max(predicted[settled]) < 5.0  # the default mission's tolerance_m: no follower is lost
     assert c < 0.5 * u
-    assert c < 2.0 * p + 0.5
+    assert c < 2.0 * p  # the target of issue 12 at 20 % and 200 ms (docs/paper.md §10)
