@@ -198,6 +198,7 @@ def test_a_stale_parent_is_not_flown_against():
     assert "lead" not in used and "wing" in used
     assert "wing" not in controller.commands(t, used)  # no command against stale data
     assert latency.stale_motions == 1
+    assert latency.ages == {"lead": pytest.approx(STALE_S + 0.1), "wing": 0.0}
     motions["lead"] = circling(t - STALE_S + 0.1)  # just young enough
     assert "wing" in controller.commands(t, latency.motions_at_action(t, motions, controller, synchronized=True))
 

@@ -79,6 +79,8 @@ class LatencyCompensation:
         self.links: dict[str, LinkAge] = {}
         #: Aircraft-ticks a motion was withheld as stale.
         self.stale_motions = 0
+        #: Per aircraft, the age of its newest sample at the last tick, s (for a parent's silence).
+        self.ages: dict[str, float] = {}
 
     def observe(self, name: str, tick_s: float, sample_s: float, synchronized: bool) -> float:
         """The age at ``tick_s`` of ``name``'s sample taken at ``sample_s`` (s of its clock),
@@ -106,7 +108,7 @@ class LatencyCompensation:
         with their (v', omega') estimated by ``controller`` from their sample times, each
         predicted to when the commands act. ``synchronized``: the tick and time_boot_ms are
         one clock (lockstep)."""
-        ages: dict[str, float] = {}
+        ages = self.ages = {}
         for name, motion in motions.items():
             if motion.sample_time_s is not None:
                 ages[name] = self.observe(name, tick_s, motion.sample_time_s, synchronized)
