@@ -206,3 +206,13 @@ def envelope_for(model: str) -> Envelope:
         min_altitude_m=row.get("min_altitude_m", -math.inf),
         max_altitude_m=row.get("max_altitude_m", math.inf),
     )
+
+
+def wingspan_m(model: str) -> float:
+    """The wingspan of a JSBSim model named in ``aircraft/envelopes.toml``, m.
+
+    The unicycle has none: it is the paper's point vehicle (docs/formations.md)."""
+    table = _envelope_table()
+    if model not in table:
+        raise KeyError(f"no wingspan for aircraft {model!r}; known: {', '.join(known_aircraft())}")
+    return float(table[model]["wingspan_m"])

@@ -1,16 +1,22 @@
 """Checks across tables: the formation is a tree, no task is singular, every flown
 vehicle's guaranteed airspeeds and steady turn rate fit its envelope in the mission's
-wind, and the gusts hit flown vehicles one at a time."""
+wind, the gusts hit flown vehicles one at a time, and no two flown vehicles' slots or
+starts are closer than the mission's minimum separation."""
 
 from __future__ import annotations
 
+import itertools
+import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from aircraft.atmosphere import Turbulence
-from guidance.adjoint import SingularTaskError
+from aircraft.envelope import known_aircraft, wingspan_m
+from guidance.adjoint import SingularTaskError, task_pose
 from guidance.controller import FormationSpec
-from guidance.formation import AirspeedBounds, Classification, airspeed_bounds, classify
-from guidance.profile import LeaderProfile
+from guidance.formation import AirspeedBounds, Classification, airspeed_bounds, classify, steady_velocities
+from guidance.profile import LeaderProfile, ProfileSample
+from guidance.se2 import Pose, compose
 from guidance.tree import FormationTree, tree_problems
 from sitl.mission.reader import Reader
 from sitl.mission.schema import UNICYCLE, MissionGust, VehicleSpec, WindSpec
@@ -204,3 +210,71 @@ def check_turbulence_floor(
                 f"formation that flies faster (raise the leader's airspeed, move the offset outward, reduce "
                 f"gains.k1_mps) or lighter turbulence",
             )
+
+
+def default_min_separation_m(specs: Iterable[VehicleSpec]) -> float:
+    """The default [mission] min_separation_m, m: the largest wingspan of the flown
+    aircraft (aircraft/envelopes.toml). Two aircraft whose centres stay one largest
+    wingspan apart cannot touch wingtips, each lying within half its own span of its
+    centre; unicycles are points and add nothing, so a unicycle fleet has no limit (0). An
+    unknown model adds nothing either: it is refused at its aircraft key."""
+    models = known_aircraft()
+    spans = [wingspan_m(spec.aircraft) for spec in specs if spec.aircraft in models]
+    return max(spans, default=0.0)
+
+
+def slot_poses(formation: FormationSpec, root: ProfileSample) -> dict[str, Pose]:
+    """Every member's place in the root's frame once the formation is formed with the root
+    at ``root``: g_i = g_j g_bar_ji along the tree (eqs. (8), (9), (19)), the root at the
+    identity. Raises SingularTaskError where a task is singular."""
+    velocities = steady_velocities(formation.tree, root)
+    poses = {formation.tree.root.name: Pose(0.0, 0.0, 0.0)}
+    for link in formation.tree.links:  # parents before children
+        v, w = velocities[link.parent]
+        poses[link.name] = compose(poses[link.parent], task_pose(v, w, link.offset))
+    return poses
+
+
+@dataclass(frozen=True)
+class Approach:
+    """Two vehicles a and b distance_m apart in 3-D, m; where: the steady point or moment."""
+
+    a: str
+    b: str
+    distance_m: float
+    where: str = ""
+
+
+def closest_slots(formation: FormationSpec, flown: list[str]) -> list[Approach]:
+    """For each pair of ``flown`` vehicles their closest slots over the root's steady points,
+    in 3-D with each vehicle at its altitude command, m; closest pair first."""
+    altitude = formation.altitudes_m
+    best: dict[tuple[str, str], Approach] = {}
+    for point in formation.profile.steady_points():
+        poses = slot_poses(formation, point)
+        where = f"(v0 {point.speed_mps:g} m/s, omega0 {point.turn_rate_rps:g} rad/s)"
+        for a, b in itertools.combinations(flown, 2):
+            pa, pb = poses[a], poses[b]
+            d = math.dist((pa.x_m, pa.y_m, altitude.get(a, 0.0)), (pb.x_m, pb.y_m, altitude.get(b, 0.0)))
+            if (a, b) not in best or d < best[a, b].distance_m:
+                best[a, b] = Approach(a, b, d, where)
+    return sorted(best.values(), key=lambda x: x.distance_m)
+
+
+def check_separation(r: Reader, formation: FormationSpec, fleet: VehicleTables, limit_m: float) -> None:
+    """Refuse a formation whose slots (:func:`slot_poses`, every pair, on any branches) or
+    whose start positions bring two flown vehicles closer than ``limit_m``, m, in 3-D."""
+    if limit_m <= 0:
+        return
+    why = f"closer than mission.min_separation_m = {limit_m:.2f} m"
+    for c in closest_slots(formation, [spec.name for spec in fleet.specs]):
+        if c.distance_m < limit_m:
+            r.problem(fleet.key(c.b, "offset_m"),
+                      f"the slots of {c.a!r} and {c.b!r} are {c.distance_m:.2f} m apart at the steady state "
+                      f"{c.where}, {why}; expected offsets (or altitudes) that keep them at least that far apart")
+    for a, b in itertools.combinations(fleet.specs, 2):
+        d = math.dist((a.north_m, a.east_m, a.altitude_m), (b.north_m, b.east_m, b.altitude_m))
+        if d < limit_m:
+            r.problem(fleet.key(b.name, "north_m"),
+                      f"{a.name!r} and {b.name!r} start {d:.2f} m apart, {why}; expected start positions "
+                      f"at least that far apart")

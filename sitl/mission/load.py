@@ -14,7 +14,15 @@ from pathlib import Path
 
 from guidance.controller import FormationSpec, LeaderFrame
 from guidance.formation import Classification
-from sitl.mission.checks import WindCase, build_tree, check_formation, check_turbulence_floor, check_wind
+from sitl.mission.checks import (
+    WindCase,
+    build_tree,
+    check_formation,
+    check_separation,
+    check_turbulence_floor,
+    check_wind,
+    default_min_separation_m,
+)
 from sitl.mission.reader import Reader
 from sitl.mission.schema import (
     TOP_KEYS,
@@ -83,6 +91,12 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         classification = check_formation(r, formation, fleet, WindCase(wind_mps, ground_root))
         if classification is not None:
             check_turbulence_floor(r, formation, fleet, wind, WindCase(wind_mps, ground_root), home.alt_m)
+    separation_m = header.min_separation_m
+    if separation_m is None:
+        separation_m = default_min_separation_m(fleet.specs)
+    # NaN: a wrong value, already reported
+    if formation is not None and classification is not None and math.isfinite(separation_m):
+        check_separation(r, formation, fleet, separation_m)
     if r.problems or formation is None or classification is None:
         raise MissionError(path, r.problems)
     return Mission(
@@ -102,4 +116,5 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         home_point=home,
         description=header.description,
         leader_frame=leader.frame,
+        min_separation_m=separation_m,
     )

@@ -1,7 +1,8 @@
 """What a mission file holds once read and checked: the dataclasses, their defaults, and
 the keys each TOML table accepts.
 
-    [mission]   name, description, duration_s, tolerance_m, clock ("lockstep" | "realtime"), speedup
+    [mission]   name, description, duration_s, tolerance_m, clock ("lockstep" | "realtime"), speedup,
+                min_separation_m (default: the fleet's largest wingspan, docs/formations.md)
     [rates]     physics_hz, guidance_hz, telemetry_hz (default: guidance_hz)
     [gains]     k1_mps, k2_rps, saturation ("radial" | "tanh" | "algebraic"), length_scale_m, hold_speed_mps
     [wind]      north_mps, east_mps, turbulence ("none" | "light" | "moderate" | "severe"), seed,
@@ -45,7 +46,7 @@ START_MODES = ("LOITER", "GUIDED", "CIRCLE", "RTL")
 DEFAULT_START_MODE = "LOITER"
 
 TOP_KEYS = {"mission", "rates", "gains", "wind", "home", "sitl", "leader", "vehicles"}
-MISSION_KEYS = {"name", "description", "duration_s", "tolerance_m", "clock", "speedup"}
+MISSION_KEYS = {"name", "description", "duration_s", "tolerance_m", "clock", "speedup", "min_separation_m"}
 RATE_KEYS = {"physics_hz", "guidance_hz", "telemetry_hz"}
 GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps"}
 WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "independent_turbulence", "gusts"}
@@ -153,7 +154,9 @@ class WindSpec:
 @dataclass(frozen=True)
 class MissionTable:
     """The [mission] table: name, description, run length duration_s, s, the tracking
-    tolerance_m, m, the bridge's clock and its real-time speedup (dimensionless)."""
+    tolerance_m, m, the bridge's clock and its real-time speedup (dimensionless), and the
+    closest two flown vehicles may come, min_separation_m, m (None: the fleet's largest
+    wingspan, :func:`sitl.mission.checks.default_min_separation_m`)."""
 
     name: str
     duration_s: float
@@ -161,6 +164,7 @@ class MissionTable:
     tolerance_m: float = 5.0
     clock: Clock = Clock.LOCKSTEP
     speedup: float = 1.0
+    min_separation_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -168,6 +172,7 @@ class Mission:
     """A loaded, validated mission.
 
     home_point is the origin of the local frame; ``home`` gives it as (lat_deg, lon_deg, alt_m).
+    min_separation_m: the closest two flown vehicles may come at any time, m (0: no limit).
     """
 
     path: str
@@ -186,6 +191,7 @@ class Mission:
     home_point: Home = DEFAULT_HOME
     description: str = ""
     leader_frame: LeaderFrame = LeaderFrame.GROUND
+    min_separation_m: float = 0.0
     extras: dict[str, Any] = field(default_factory=dict)
 
     @property

@@ -87,7 +87,10 @@ def read_mission_table(r: Reader, data: dict, default_name: str) -> MissionTable
     clock_text = r.string(m, "clock", "mission", default=default_clock.value, choices=choices)
     clock = Clock(clock_text) if clock_text in choices else default_clock
     speedup = r.number(m, "speedup", "mission", default=field_default(MissionTable, "speedup"), positive=True)
-    return MissionTable(name, duration_s, description, tolerance_m, clock, speedup)
+    separation_m = None
+    if "min_separation_m" in m:  # absent: derived from the fleet's wingspans once the fleet is read
+        separation_m = r.number(m, "min_separation_m", "mission", non_negative=True)
+    return MissionTable(name, duration_s, description, tolerance_m, clock, speedup, separation_m)
 
 
 def read_rates(r: Reader, data: dict) -> Rates:

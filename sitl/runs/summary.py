@@ -19,6 +19,7 @@ import numpy as np
 
 from sitl.bridge.truth import Truth, load_truth
 from sitl.mission.load import UNICYCLE, Mission, VehicleSpec
+from sitl.runs.separation import Separation, closest_approach
 from sitl.runs.tracks import (
     GuidanceRecord,
     Track,
@@ -131,12 +132,14 @@ class MavlinkCounts:
 
 @dataclass(frozen=True)
 class Checks:
-    """The pass/fail checks of a run; the run is ok when every one holds."""
+    """The pass/fail checks of a run; the run is ok when every one holds. separation: no
+    two flown vehicles came closer than the mission's min_separation_m."""
 
     airspeed_above_stall: bool
     no_crash: bool
     contact: bool
     converged: bool
+    separation: bool
 
     @property
     def failed(self) -> list[str]:
@@ -171,6 +174,7 @@ class Summary:
     vehicles: list[VehicleSummary]
     pairs: list[PairSummary]
     processes: Processes | None = None
+    separation: Separation | None = None
 
     @property
     def ok(self) -> bool:
@@ -184,6 +188,7 @@ class Summary:
         ordered = {key: fields[key] for key in ("mission", "mission_file", "formation_type", "clock", "sim_time_s",
                                                 "wall_time_s", "real_time_factor", "tolerance_m", "min_separation_m",
                                                 "wind", "mavlink", "checks")}
+        ordered["separation"] = fields["separation"]
         ordered["ok"] = self.ok
         ordered["vehicles"] = fields["vehicles"]
         ordered["pairs"] = fields["pairs"]
@@ -255,16 +260,6 @@ def vehicle_summary(
     )
 
 
-def min_separation_m(truth: Truth) -> float | None:
-    """The closest any two flown vehicles came, in 3-D, m (None for a single vehicle)."""
-    if len(truth.names) < 2:
-        return None
-    p = np.stack([truth.north_m, truth.east_m, truth.altitude_m], axis=2)  # (ticks, vehicles, 3)
-    gaps = np.linalg.norm(p[:, :, None, :] - p[:, None, :, :], axis=3)
-    iu = np.triu_indices(p.shape[1], 1)
-    return float(gaps[:, iu[0], iu[1]].min())
-
-
 def mavlink_counts(bridge: dict[str, Any], guide: dict[str, Any]) -> MavlinkCounts:
     """The link's counts from bridge.json and guidance.json."""
     counters = bridge.get("counters", {})
@@ -305,12 +300,14 @@ def summarize(
     sim_time_s = float(truth.time_s[-1]) if n_ticks else 0.0
     wall = wall_time_s if wall_time_s is not None else bridge.get("wall_time_s", float("nan"))
     guidance_failed = processes is not None and processes.guidance_rc != 0
+    separation = closest_approach(truth, mission.min_separation_m)
     checks = Checks(
         airspeed_above_stall=all(v.airspeed_above_stall for v in vehicles),
         no_crash=not any(v.crashed for v in vehicles),
         contact=not any(v.lost_contact for v in vehicles) and not guide.get("lost_contact", False)
         and not guidance_failed,
         converged=all(v.convergence_time_s is not None for v in vehicles if v.parent is not None),
+        separation=separation is None or separation.ok,
     )
     return Summary(
         mission=mission.name,
@@ -321,13 +318,14 @@ def summarize(
         wall_time_s=wall,
         real_time_factor=sim_time_s / wall if wall and wall > 0 else None,
         tolerance_m=mission.tolerance_m,
-        min_separation_m=min_separation_m(truth),
+        min_separation_m=None if separation is None else separation.distance_m,
         wind=WindSummary.of(mission),
         mavlink=mavlink_counts(bridge, guide),
         checks=checks,
         vehicles=vehicles,
         pairs=pairs,
         processes=processes,
+        separation=separation,
     )
 
 
@@ -394,4 +392,6 @@ def table(summary: Summary) -> str:
     )
     failed = summary.checks.failed
     lines.append("checks: " + ("all passed" if not failed else "FAILED " + ", ".join(failed)))
+    if summary.separation is not None and not summary.separation.ok:
+        lines.append(summary.separation.failure_line())
     return "\n".join(lines)
