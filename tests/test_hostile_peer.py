@@ -11,6 +11,7 @@ from collections import Counter
 
 os.environ.setdefault("MAVLINK20", "1")
 
+import numpy as np
 import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as apm
@@ -18,6 +19,7 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 from aircraft.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
+from sitl.bridge.truth import load_truth
 from sitl.drills.forge import FORGED, GARBAGE, Forge, ForgeConfig, Kind, kinds_of
 from sitl.drills.hostile import HostileConfig, hostile_peer
 
@@ -190,31 +192,42 @@ def unicycle(name: str, east_m: float) -> Unicycle:
     return Unicycle(name, 0.0, east_m, 0.0, 40.0, 300.0, envelope=envelope_for("c172p"), physics_dt_s=0.01)
 
 
-def run_bridge_under_attack(tmp_path, duration_s: float, per_tick: int):
+#: What cannot take control from a ground station that holds it: garbage, steering,
+#: lockstep answers, spoofed telemetry and replays (no mode changes, no parameters).
+NO_TAKEOVER = (Kind.RANDOM_BYTES, Kind.TRUNCATED, Kind.CORRUPTED, Kind.ATTITUDE_TARGET, Kind.POSITION_TARGET,
+               Kind.TIMESYNC_ANSWER, Kind.SPOOFED_TELEMETRY, Kind.REPLAY)
+
+
+def run_bridge_under_attack(tmp_path, duration_s: float, per_tick: int, kinds=tuple(Kind), lockstep_timeout_s=20.0,
+                            first_tick: int = 1, startup_timeout_s=20.0):
     """A lockstep bridge with two unicycles starting in GUIDED, a ground station that
-    steers them and answers every tick (so it is in control), and a hostile peer that greets
-    the bridge, then sends ``per_tick`` datagrams at every tick, while the ground station
-    works (driven from the tick, not the wall clock, so its counts repeat). Returns (the
-    bridge's result, the peer's counts, the peer)."""
+    steers them level and answers every tick, and a hostile peer that greets the bridge,
+    then sends ``per_tick`` datagrams of ``kinds`` at every tick from ``first_tick`` on,
+    just before the ground station's (driven from the tick, not the wall clock). From tick
+    1 the ground station has answered once, so it holds control. Returns (the bridge's
+    result, the peer's counts, the peer)."""
     from sitl.bridge.loop import Bridge
 
     bridge = Bridge([unicycle("a", 0.0), unicycle("b", 100.0)],
-                    BridgeConfig(duration_s=duration_s, bind_port=0, out_dir=tmp_path, startup_timeout_s=20.0,
-                                 lockstep_timeout_s=20.0, start_modes=("GUIDED", "GUIDED")))
+                    BridgeConfig(duration_s=duration_s, bind_port=0, out_dir=tmp_path,
+                                 startup_timeout_s=startup_timeout_s, lockstep_timeout_s=lockstep_timeout_s,
+                                 start_modes=("GUIDED", "GUIDED")))
     outcome: dict = {}
     thread = threading.Thread(target=lambda: outcome.update(result=bridge.run()), daemon=True)
     thread.start()
     conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{bridge.port}", source_system=254, source_component=191,
                                       dialect="ardupilotmega")
     conn.mav.heartbeat_send(apm.MAV_TYPE_GCS, apm.MAV_AUTOPILOT_INVALID, 0, 0, apm.MAV_STATE_ACTIVE)
-    peer = hostile_peer([("127.0.0.1", bridge.port)], (1, 2), seed=11)
+    peer = hostile_peer([("127.0.0.1", bridge.port)], (1, 2), seed=11, kinds=kinds)
     peer.greet()
+    tick = 0
     try:
         while thread.is_alive():
             message = conn.recv_match(type="TIMESYNC", blocking=True, timeout=0.2)
             if message is None or message.tc1 != 0 or message.get_srcComponent() != apm.MAV_COMP_ID_USER1:
                 continue
-            peer.send(per_tick)
+            peer.send(per_tick if tick >= first_tick else 0)
+            tick += 1
             for system in (1, 2):  # level wings, as a guidance holding its place would
                 conn.mav.set_attitude_target_send(0, system, 1, 0xC6, [1.0, 0.0, 0.0, 0.0], 0, 0, 0, 0)
             conn.mav.timesync_send(message.ts1, message.ts1)
@@ -228,21 +241,52 @@ def run_bridge_under_attack(tmp_path, duration_s: float, per_tick: int):
 
 @pytest.mark.sitl
 def test_a_bridge_under_attack_flies_on_and_counts_the_garbage(tmp_path):
-    result, sent, peer = run_bridge_under_attack(tmp_path, duration_s=20.0, per_tick=5)
+    result, sent, peer = run_bridge_under_attack(tmp_path, duration_s=20.0, per_tick=5, kinds=NO_TAKEOVER)
     counters = result.counters
     assert result.ticks == 400 and result.sim_time_s == pytest.approx(20.0)  # every tick flown
     garbage_sent = sum(sent[k.value] for k in GARBAGE)
-    assert garbage_sent > 50 and peer.forge.captured > 0 and sent["replay"] > 0
+    assert garbage_sent > 500 and peer.forge.captured > 0 and sent["replay"] > 100
     # every garbage datagram is counted at least once (pymavlink splits some into several
     # BAD_DATA), as garbage or, for an unknown message id in random bytes, as unsupported
     assert counters.ignored["garbage"] + counters.ignored["unsupported"] >= garbage_sent
     assert counters.ignored["garbage"] >= sent["truncated"] + sent["corrupted"]
-    # the ground station holds control from its first answer: no hostile steering is flown
-    assert counters.attitude_targets_flown <= 2 * result.ticks
-    assert counters.ignored["not_in_control"] > 0
-    assert counters.lockstep_answers == result.ticks  # the hostile TIMESYNC answers took no tick
-    # what today's bridge, without a key, does act on: mode changes and parameters from anyone
+    # the ground station holds control from its first answer: every tick is its, each of
+    # its targets is flown and none of the peer's, which are refused
+    assert counters.lockstep_answers == result.ticks
+    assert counters.attitude_targets_flown == 2 * result.ticks
+    assert counters.ignored["not_in_control"] >= sent["set_attitude_target"] + sent["set_position_target"]
+    assert counters.mode_changes == 0
+    truth = load_truth(tmp_path / "truth.npz")
+    assert np.abs(truth.bank_rad).max() == 0.0 and np.abs(truth.turn_rate_rps).max() == 0.0  # flown level
+
+
+@pytest.mark.sitl
+def test_what_a_bridge_without_a_key_acts_on(tmp_path):
+    # mode changes and parameters are taken from anyone, as ArduPlane takes them; once the
+    # peer's mode changes leave no aircraft in GUIDED, control is free and its lockstep
+    # answers or commands may take it (how often depends on the race between the two
+    # peers' datagrams, so only the bridge's survival and the mode changes are asserted)
+    result, sent, _ = run_bridge_under_attack(tmp_path, duration_s=10.0, per_tick=5, lockstep_timeout_s=0.2)
+    counters = result.counters
+    assert result.ticks == 200
     modes = [e for e in result.events if e.kind == "mode"]
     assert counters.mode_changes == len(modes) > 0
+    assert counters.command_results.get("ACCEPTED", 0) > 0
     print(f"hostile sent {sent}; bridge ignored {counters.ignored}; results {counters.command_results}; "
-          f"mode changes {counters.mode_changes}; flown {counters.attitude_targets_flown}")
+          f"mode changes {counters.mode_changes}; attitude targets flown {counters.attitude_targets_flown} of "
+          f"{counters.attitude_targets_received}; lockstep answers {counters.lockstep_answers}, timeouts "
+          f"{counters.lockstep_timeouts}")
+
+
+@pytest.mark.sitl
+def test_without_a_key_control_goes_to_whoever_steers_first(tmp_path):
+    # the peer's SET_ATTITUDE_TARGETs reach the bridge before the ground station's first
+    # answer: the bridge flies them and refuses the ground station (the rule of
+    # sitl/bridge/inbound.py, which signing must replace)
+    result, sent, _ = run_bridge_under_attack(tmp_path, duration_s=1.0, per_tick=2, kinds=(Kind.ATTITUDE_TARGET,),
+                                              lockstep_timeout_s=0.05, first_tick=0, startup_timeout_s=0.5)
+    counters = result.counters
+    assert sent["set_attitude_target"] > 0 and counters.attitude_targets_flown > 0
+    assert counters.ignored["not_in_control"] >= 2  # the ground station's first targets, one per aircraft
+    assert counters.lockstep_answers == 0  # its answers are not the controller's either
+    assert np.abs(load_truth(tmp_path / "truth.npz").bank_rad).max() > 0.05  # the peer's roll was flown
