@@ -214,10 +214,11 @@ def check_turbulence_floor(
 
 def default_min_separation_m(specs: Iterable[VehicleSpec]) -> float:
     """The default [mission] min_separation_m, m: the largest wingspan of the flown
-    aircraft (aircraft/envelopes.toml). Two aircraft whose centres stay one largest
-    wingspan apart cannot touch wingtips, each lying within half its own span of its
-    centre; unicycles are points and add nothing, so a unicycle fleet has no limit (0). An
-    unknown model adds nothing either: it is refused at its aircraft key."""
+    aircraft (aircraft/envelopes.toml): side by side two aircraft touch wingtips at the
+    mean of their spans, in line at about their length, which is shorter than the span for
+    every model here (docs/formations.md). Unicycles are points and add nothing, so a
+    unicycle fleet has no limit (0). An unknown model adds nothing either: it is refused at
+    its aircraft key."""
     models = known_aircraft()
     spans = [wingspan_m(spec.aircraft) for spec in specs if spec.aircraft in models]
     return max(spans, default=0.0)
