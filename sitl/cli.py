@@ -79,6 +79,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    from sitl.mission.checks import separation_text
+
     mission = _load(args.mission)
     bounds = mission.airspeed_bounds()
     print(f"{mission.path}: ok: {mission.name}, {len(mission.vehicles)} flown vehicles, "
@@ -92,6 +94,7 @@ def _validate(args: argparse.Namespace) -> int:
         system = f"system {mission.system_id(name):<3}" if name in flown else "virtual   "
         print(f"  {name:<10} {system} commanded airspeed {b.command_min_mps:7.2f} .. {b.command_max_mps:7.2f} m/s"
               f"   steady turn <= {b.turn_rate_max_rps:.4f} rad/s")
+    print(f"  {separation_text(mission.formation, [v.name for v in mission.vehicles], mission.min_separation_m)}")
     return 0
 
 

@@ -180,6 +180,12 @@ def test_validate_names_the_file_key_and_pair(tmp_path, capsys):
     assert "Traceback" not in err
 
 
+def test_validate_prints_the_limit_and_the_closest_slots(capsys):
+    # circle_c172p: lead at 300 m, left at [-60, -60] and 320 m: sqrt(60^2 + 60^2 + 20^2) = 87.2 m
+    assert main(["validate", str(MISSIONS / "circle_c172p.toml")]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == "  min separation 10.91 m; closest slots lead, left 87.2 m apart"
+
+
 def test_every_shipped_mission_keeps_its_slots_and_starts_apart():
     for path in sorted(MISSIONS.glob("*.toml")):
         mission = load_mission(path)  # refused otherwise

@@ -279,3 +279,13 @@ def check_separation(r: Reader, formation: FormationSpec, fleet: VehicleTables, 
             r.problem(fleet.key(b.name, "north_m"),
                       f"{a.name!r} and {b.name!r} start {d:.2f} m apart, {why}; expected start positions "
                       f"at least that far apart")
+
+
+def separation_text(formation: FormationSpec, flown: list[str], limit_m: float) -> str:
+    """One line for ``formation validate``: the limit, m, and the closest slots of ``flown``."""
+    closest = closest_slots(formation, flown)
+    limit = f"min separation {limit_m:.2f} m" if limit_m > 0 else "no min separation"
+    if not closest:
+        return limit
+    c = closest[0]
+    return f"{limit}; closest slots {c.a}, {c.b} {c.distance_m:.1f} m apart"
