@@ -6,8 +6,10 @@ sends each target a HEARTBEAT, as a ground station would, so that the bridge ans
 with the aircraft's telemetry: everything it hears is captured for replay (signed
 packets included: a replay is a valid signed frame, already seen). Its datagrams are
 counted by kind (:attr:`HostilePeer.sent`), so a test compares them with what the
-receivers counted as dropped. The content is seeded; the timing is the wall clock's, as
-an attacker's is, and no test depends on it.
+receivers counted as dropped. The sequence of kinds and every forged message are seeded;
+what a replay or a lockstep answer carries depends on what was heard by then, and the
+thread's timing is the wall clock's, as an attacker's is (:meth:`HostilePeer.send` sends
+on the caller's schedule instead).
 """
 
 from __future__ import annotations
