@@ -8,16 +8,17 @@ virtual root, which no aircraft flies.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
+from guidance.adjoint import Offset
 from guidance.formation import Motion, follower_target, track_target
 from guidance.profile import LeaderProfile
 from guidance.rates import RateEstimator
 from guidance.se2 import Pose, unicycle_displacement, wrap_angle
 from guidance.tracker import Target, TrackerGains, TrackerOutput
-from guidance.tree import FormationTree
+from guidance.tree import FormationTree, Link
 
 
 @dataclass(frozen=True)
@@ -59,14 +60,16 @@ class LeaderFrame(StrEnum):
 class VirtualLeader:
     """A root flown by no aircraft: the unicycle (1) driven by the profile, integrated exactly
     over each step with the profile's values (and, in the air frame, the wind) at the
-    step's start."""
+    step's start. ``start_time_s``, s, is when it is at ``start`` (a profile continued from
+    a lost root's last pose starts then), ``wind_ne_mps`` the air mass it starts in."""
 
-    def __init__(self, profile: LeaderProfile, start: Pose, frame: LeaderFrame = LeaderFrame.GROUND) -> None:
+    def __init__(self, profile: LeaderProfile, start: Pose, frame: LeaderFrame = LeaderFrame.GROUND,
+                 start_time_s: float = 0.0, wind_ne_mps: tuple[float, float] = (0.0, 0.0)) -> None:
         self.profile = profile
         self.frame = frame
-        self.time_s = 0.0
+        self.time_s = start_time_s
         self.pose = start
-        self.wind_ne_mps = (0.0, 0.0)
+        self.wind_ne_mps = wind_ne_mps if frame is LeaderFrame.AIR else (0.0, 0.0)
 
     def motion(self) -> Motion:
         """The leader's current motion, with its exact accelerations from the profile; its
@@ -139,9 +142,10 @@ class FormationController:
         root = self.spec.tree.root.name
         return GuidanceCommand(s.speed_mps, s.turn_rate_rps, self.spec.altitudes_m.get(root, 0.0))
 
-    def follower(self, name: str, own: Motion, parent: Motion) -> GuidanceCommand:
-        """The agent of follower ``name``: Theorem 2 from its own and its parent's motion."""
-        offset = self.spec.tree.member(name).offset
+    def follower(self, name: str, own: Motion, parent: Motion, offset: Offset | None = None) -> GuidanceCommand:
+        """The agent of follower ``name``: Theorem 2 from its own and its parent's motion, at
+        ``offset`` from it (default: its offset in the tree)."""
+        offset = offset or self.spec.tree.member(name).offset
         if offset is None:
             raise ValueError(f"{name!r} is the root: it flies its profile, not a follower's law")
         target, _ = follower_target(parent, offset)
@@ -150,7 +154,8 @@ class FormationController:
         return GuidanceCommand(out.airspeed_mps, out.turn_rate_rps, self.spec.altitudes_m.get(name, 0.0), out, target)
 
     def given_motions(
-        self, motions: Mapping[str, Motion], flying: Mapping[str, tuple[float, float]]
+        self, motions: Mapping[str, Motion], flying: Mapping[str, tuple[float, float]],
+        links: Sequence[Link] | None = None,
     ) -> dict[str, Motion]:
         """The motions the law is given: each parent that is flying a command of this
         guidance (``flying``: its (airspeed m/s, turn rate rad/s)) moves, for the adjoint
@@ -158,8 +163,9 @@ class FormationController:
         (docs/paper.md §9). The measured velocity carries the parent's inner-loop lag and its
         response to the air it meets, which its follower would meet a second time. When a
         parent's source changes (it starts or stops flying our command) its rate estimates
-        restart: the two series differ by its inner loop."""
-        parents = {link.parent for link in self.spec.tree.links}
+        restart: the two series differ by its inner loop. ``links``: the links flown (default
+        the tree's; :mod:`guidance.reparent`)."""
+        parents = {link.parent for link in (self.spec.tree.links if links is None else links)}
         for name in parents:
             source = name in flying
             if self._flying_source.get(name, source) != source:
@@ -167,14 +173,21 @@ class FormationController:
             self._flying_source[name] = source
         return {n: with_velocity(mo, flying.get(n)) if n in parents else mo for n, mo in motions.items()}
 
-    def commands(self, time_s: float, motions: Mapping[str, Motion]) -> dict[str, GuidanceCommand]:
-        """Commands for the root (its profile) and every follower whose parent's motion is known."""
+    def commands(
+        self, time_s: float, motions: Mapping[str, Motion], links: Sequence[Link] | None = None
+    ) -> dict[str, GuidanceCommand]:
+        """Commands for the root (its profile, unless ``links`` make it a follower) and every
+        follower whose parent's motion is known. ``links``: the links flown (default the
+        tree's; after a loss, :mod:`guidance.reparent`'s)."""
         tree = self.spec.tree
-        result = {tree.root.name: self.root_command(time_s)}
-        parents = {link.parent for link in tree.links}
+        links = tree.links if links is None else links
+        result = {}
+        if all(link.name != tree.root.name for link in links):
+            result[tree.root.name] = self.root_command(time_s)
+        parents = {link.parent for link in links}
         motions = {n: self.with_rates(n, time_s, mo) if n in parents else mo for n, mo in motions.items()}
-        for link in tree.links:
+        for link in links:
             if link.name in motions and link.parent in motions:
-                result[link.name] = self.follower(link.name, motions[link.name], motions[link.parent])
+                result[link.name] = self.follower(link.name, motions[link.name], motions[link.parent], link.offset)
         return result
 

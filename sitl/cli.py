@@ -158,20 +158,19 @@ def _sitl(args: argparse.Namespace) -> int:
 
 def _guide(args: argparse.Namespace) -> int:
     from sitl.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
-    from sitl.guide.client import GuidanceClient, Mute
+    from sitl.guide.client import GuidanceClient
     from sitl.guide.links import LinkError, plan_connections
     from sitl.guide.telemetry import WindSource
 
     mission = _load(args.mission)
     try:
-        mutes = tuple(Mute.parse(m) for m in args.mute)
         plan = plan_connections(args.connect, [v.name for v in mission.vehicles])
     except ValueError as err:
         print(f"formation guide: {err}", file=sys.stderr)
         return 2
     shown = ", ".join(spec.shown for spec in plan.links)
     try:
-        client = GuidanceClient(mission, plan, Path(args.out) if args.out else None, mutes=mutes,
+        client = GuidanceClient(mission, plan, Path(args.out) if args.out else None,
                                 wind_source=WindSource(args.wind_source))
         result = client.run()
     except (HandshakeError, LinkError) as err:
@@ -269,8 +268,6 @@ def build_parser() -> argparse.ArgumentParser:
                        "udpin:HOST:PORT or udp:HOST:PORT (listen), tcp:HOST:PORT, or a serial DEVICE,BAUD; "
                        "NAME=URL gives aircraft NAME its own link (repeatable)")
     guide.add_argument("--out", help="folder for guidance.npz and guidance.json")
-    guide.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
-                       help="send nothing to NAME between START and END s of mission time (link-loss drill)")
     _add_wind_source_flag(guide)
     guide.set_defaults(handler=_guide)
 

@@ -10,9 +10,15 @@ answer. Nothing is commanded before that, and an aircraft that will not go raise
 Time is the caller's: simulation time when the endpoint runs lockstep (so the handshake
 happens inside the ticks and repeats exactly), the guidance's own clock otherwise.
 
+The mode is always asked for explicitly, even from an aircraft already in it: control is
+handed to the peer that selects it, never taken by speaking first.
+
 Once commandable, the session watches the HEARTBEAT: if someone else takes the aircraft out
-of that mode (a ground station choosing RTL or LOITER), it is released for good: the
-guidance stops commanding it and never asks for the mode again.
+of that mode (a ground station choosing RTL or LOITER), it is released: the guidance stops
+commanding it and does not ask for the mode while it is elsewhere. When someone puts it
+back in that mode, the session asks for the mode once more (so control is handed back
+explicitly) and commands it again once that is answered; a refusal then leaves it released
+(never an error: the aircraft is flying), until it leaves the mode and comes back again.
 """
 
 from __future__ import annotations
@@ -148,9 +154,12 @@ class AutopilotSession:
         self.mode: int | None = None
         self.limits: Limits | None = None
         self.acks = AckBook()
-        # (time, mode) when someone else took it: the time of the first poll that saw it
+        # (time, mode) when someone else last took it: the time of the first poll that saw it
         self.released: tuple[float, str] | None = None
         self._released_to: str | None = None
+        self.reengaged: list[float] = []  # when it was commanded again after a release, s
+        self._reengaging = False
+        self._engage_asked = False
         self.parameter_values: dict[str, float] = {}  # by parameter name, as read
         self._seen_streams: set[int] = set()
         self._refusal: str | None = None
@@ -180,7 +189,7 @@ class AutopilotSession:
         elif kind == mavlink.MAVLINK_MSG_ID_PARAM_VALUE:
             self.parameter_values[message.param_id] = float(message.param_value)
         elif kind == mavlink.MAVLINK_MSG_ID_COMMAND_ACK:
-            return self._on_ack(message)
+            return self._on_ack(message, now_s)
         elif kind in self._rates_hz:
             self._seen_streams.add(kind)
         return None
@@ -202,15 +211,32 @@ class AutopilotSession:
             self.dialect = dialect
             self.target = Target(self.system_id, heartbeat._header.srcComponent)
             self._enter(Phase.CONFIGURE, now_s)
+        was_commandable = self.mode is not None and self.dialect.is_commandable(self.mode)
         self.mode = heartbeat.custom_mode
         commandable = self.dialect.is_commandable(heartbeat.custom_mode)
-        if self.phase is Phase.ENGAGE and commandable:
-            self._enter(Phase.COMMANDING, now_s)
+        if self.phase is Phase.ENGAGE and commandable and self._engage_asked:
+            self._commanding(now_s)
         elif self.phase is Phase.COMMANDING and not commandable:
             self._released_to = self.dialect.mode_name(heartbeat.custom_mode)
+            self.released = None
             self._enter(Phase.RELEASED, now_s)
+        elif self.phase is Phase.ENGAGE and self._reengaging and not commandable:
+            self._reengaging = False  # taken away again before we had it back
+            self._released_to = self.dialect.mode_name(heartbeat.custom_mode)
+            self.released = None
+            self._enter(Phase.RELEASED, now_s)
+        elif self.phase is Phase.RELEASED and commandable and not was_commandable:
+            self._released_to = None
+            self._reengaging, self._engage_asked, self._attempts, self._refusal = True, False, 0, None
+            self._enter(Phase.ENGAGE, now_s)
 
-    def _on_ack(self, ack: Any) -> Ack | None:
+    def _commanding(self, now_s: float) -> None:
+        if self._reengaging:
+            self.reengaged.append(now_s)
+        self._reengaging = False
+        self._enter(Phase.COMMANDING, now_s)
+
+    def _on_ack(self, ack: Any, now_s: float) -> Ack | None:
         if ack.target_system not in (0, self._mav.srcSystem) or ack.result == mavlink.MAV_RESULT_IN_PROGRESS:
             return None
         resolved = self.acks.resolve(ack.command, ack.result)
@@ -218,7 +244,7 @@ class AutopilotSession:
             return resolved
         if ack.command == mavlink.MAV_CMD_DO_SET_MODE and self.phase is Phase.ENGAGE:
             if ack.result == _ACCEPTED:  # ArduPilot answers once the mode has changed
-                self.phase = Phase.COMMANDING
+                self._commanding(now_s)
             elif ack.result == mavlink.MAV_RESULT_UNSUPPORTED:
                 self._fallback_engage = True
             else:
@@ -242,7 +268,13 @@ class AutopilotSession:
         if self.phase is Phase.CONFIGURE:
             return self._configure(now_s)
         if self.phase is Phase.ENGAGE:
-            return self._engage(now_s)
+            try:
+                return self._engage(now_s)
+            except HandshakeError:
+                if not self._reengaging:
+                    raise
+                self._reengaging = False  # handed back but not to us: it stays someone else's
+                self._enter(Phase.RELEASED, now_s)
         return []
 
     def expect(self, packets: list[Packet], now_s: float) -> None:
@@ -312,9 +344,6 @@ class AutopilotSession:
 
     def _engage(self, now_s: float) -> list[Packet]:
         assert self.dialect is not None
-        if self.mode is not None and self.dialect.is_commandable(self.mode):
-            self._enter(Phase.COMMANDING, now_s)
-            return []
         if self._refusal is not None and self._attempts >= self.timing.engage_attempts:
             raise self._fail(f"{self._refusal} {self._attempts} times; it stays in {self._mode_now()}")
         if self._overdue(now_s, self.timing.step_timeout_s):
@@ -328,6 +357,7 @@ class AutopilotSession:
         else:
             packets = self.dialect.engage(self._mav, self.target, self._attempts)
             self._attempts += 1
+        self._engage_asked = True
         self.expect(packets, now_s)
         return packets
 

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from guidance.bank import coordinated_turn_rate_rps
-from guidance.controller import FormationController, VirtualLeader
+from guidance.controller import FormationController, GuidanceCommand, VirtualLeader
 from guidance.formation import Motion
 from guidance.root import RootHeadingHold
 from guidance.wind import mean_wind
@@ -41,12 +41,13 @@ from sitl.guide.commands import AircraftOutput, AirspeedRule
 from sitl.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_link, plan_connections, wait_any
 from sitl.guide.recorder import GuideRecorder, GuideResult, tally
 from sitl.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, AircraftTelemetry, WindSource
+from sitl.guide.watch import FormationWatch
 from sitl.mission.load import UNICYCLE, Mission
 from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
 from sitl.wire.framing import framer
 from sitl.wire.udp import batch_packets
 
-__all__ = ["GUIDANCE_COMPONENT_ID", "GUIDANCE_SYSTEM_ID", "GuidanceClient", "GuideRecorder", "GuideResult", "Mute"]
+__all__ = ["GUIDANCE_COMPONENT_ID", "GUIDANCE_SYSTEM_ID", "GuidanceClient", "GuideRecorder", "GuideResult"]
 
 GUIDANCE_SYSTEM_ID = 250
 GUIDANCE_COMPONENT_ID = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
@@ -56,6 +57,7 @@ _TIMESYNC = framer("TIMESYNC")
 _HEARTBEAT = framer("HEARTBEAT")
 _ID_TIMESYNC = mavlink.MAVLINK_MSG_ID_TIMESYNC
 _ID_STATUSTEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT
+_ID_LOCAL = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
 #: What the guidance decodes; the rest of each datagram is stepped over undecoded.
 _WANTED = frozenset((
     *STREAMS, *OPTIONAL_STREAMS, _ID_TIMESYNC, _ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_HEARTBEAT,
@@ -71,27 +73,6 @@ class GuideClock(StrEnum):
     OWN = "own"
 
 
-@dataclass(frozen=True)
-class Mute:
-    """Send nothing to ``vehicle`` from ``start_s`` to ``end_s`` of mission time (a link-loss drill)."""
-
-    vehicle: str
-    start_s: float
-    end_s: float
-
-    @staticmethod
-    def parse(text: str) -> Mute:
-        """``NAME@START-END`` in seconds, e.g. ``wing@60-70``."""
-        try:
-            name, window = text.rsplit("@", 1)
-            start, end = (float(x) for x in window.split("-", 1))
-        except ValueError:
-            raise ValueError(f"expected NAME@START-END (seconds), got {text!r}") from None
-        if not (name and 0 <= start < end):
-            raise ValueError(f"expected NAME@START-END with 0 <= START < END, got {text!r}")
-        return Mute(name, start, end)
-
-
 @dataclass
 class _Aircraft:
     """One flown aircraft: its link, session, telemetry and (once commandable) its output."""
@@ -101,7 +82,7 @@ class _Aircraft:
     session: AutopilotSession
     telemetry: AircraftTelemetry
     output: AircraftOutput | None = None
-    reported: bool = False
+    reported: tuple[float, str] | None = None
 
 
 class GuidanceClient:
@@ -115,7 +96,6 @@ class GuidanceClient:
         connect: ConnectPlan | str | Sequence[str],
         out_dir: Path | None = None,
         idle_timeout_s: float = 10.0,
-        mutes: tuple[Mute, ...] = (),
         airspeed_rule: AirspeedRule | None = None,
         timing: Timing | None = None,
         wind_source: WindSource = WindSource.AUTO,
@@ -128,7 +108,6 @@ class GuidanceClient:
             self.plan = plan_connections([connect] if isinstance(connect, str) else list(connect), names)
         self._out_dir = out_dir
         self._idle_timeout_s = idle_timeout_s
-        self._mutes = mutes
         self._rule = airspeed_rule or AirspeedRule()
         timing = timing or Timing()
         self._controller = FormationController(mission.formation)
@@ -148,6 +127,7 @@ class GuidanceClient:
         }
         self._by_system = {(a.link, a.session.system_id): a for a in self._aircraft.values()}
         self._recorder = GuideRecorder(mission)
+        self._watch = FormationWatch(mission)
         self.result = GuideResult()
         self._links: list[_Link] = []
         for spec in self.plan.links:
@@ -227,6 +207,8 @@ class GuidanceClient:
             self._first_contact_wall = time.perf_counter()
         if aircraft.telemetry.on_message(m, msg_id):
             self.result.telemetry_received += 1
+            if msg_id == _ID_LOCAL:
+                self._watch.heard(aircraft.name, m, self._time_s)
             if aircraft.session.phase is not Phase.CONFIGURE:
                 return None
         if msg_id == _ID_STATUSTEXT and "mission end" in m.text:
@@ -237,9 +219,6 @@ class GuidanceClient:
         return None
 
     # --- guidance --------------------------------------------------------------------------
-
-    def _muted(self, name: str, time_s: float) -> bool:
-        return any(m.vehicle == name and m.start_s <= time_s < m.end_s for m in self._mutes)
 
     def _step(self, time_s: float) -> dict[int, list[bytes]]:
         """Everything to send at ``time_s``, per link: the sessions' requests, then each
@@ -257,18 +236,34 @@ class GuidanceClient:
             wind = mean_wind(m.wind_ne_mps for m in motions.values())  # the flown aircraft's
             self._leader.advance_to(max(time_s, self._leader.time_s), wind)
             motions[self._root] = self._leader.motion()
-        motions = self._controller.given_motions(motions, self._flying)
-        commands = self._controller.commands(time_s, motions)
+        links = self._watch.step(time_s, {n: (a.session, a.telemetry) for n, a in self._aircraft.items()}, motions)
+        motions = self._controller.given_motions(motions, self._flying, links)
+        commands = self._controller.commands(time_s, motions, links)
+        self._watch.observe(commands, motions)
         root = self._aircraft.get(self._root)
-        if root is not None and root.session.commandable and self._root in motions:
+        if root is not None and root.session.commandable and self._root in motions and self._root in commands \
+                and commands[self._root].target is None:  # the root flying its profile, not following
             turn_rate = self._root_hold.turn_rate_rps(time_s, motions[self._root].heading_rad)
             commands[self._root] = replace(commands[self._root], turn_rate_rps=turn_rate)
+        sent = self._send_commands(time_s, commands, out)
+        observations = {name: a.telemetry.observation for name, a in self._aircraft.items() if name in motions}
+        self._recorder.record(time_s, motions, commands, sent, self._leader, observations)
+        self._recorder.record_links(time_s, links, self._watch.profile_leader, self._watch.reparenter.lost)
+        self.result.ticks += 1
+        self.result.sim_time_s = time_s
+        self._last_tick_s = time_s
+        return out
+
+    def _send_commands(self, time_s: float, commands: dict[str, GuidanceCommand],
+                       out: dict[int, list[bytes]]) -> dict[str, tuple[float, float, float]]:
+        """Each commandable aircraft's setpoint into ``out``; returns per aircraft commanded
+        the (bank rad, airspeed in force m/s, turn efficiency) sent. A lost one is not commanded."""
         sent: dict[str, tuple[float, float, float]] = {}
         self._flying = {}
         time_boot_ms = int(round(time_s * 1000))
         for name, command in commands.items():
             flown = self._aircraft.get(name)
-            if flown is None or flown.output is None or not flown.session.commandable or self._muted(name, time_s):
+            if flown is None or flown.output is None or not flown.session.commandable or self._watch.is_lost(name):
                 continue
             sample = flown.telemetry.turn_sample()
             if sample is not None:
@@ -286,12 +281,7 @@ class GuidanceClient:
             packets = session.dialect.tick(self._mav, session.target, time_boot_ms, tick.setpoint)
             session.expect(packets, time_s)
             out[flown.link] += [p.data for p in packets]
-        observations = {name: a.telemetry.observation for name, a in self._aircraft.items() if name in motions}
-        self._recorder.record(time_s, motions, commands, sent, self._leader, observations)
-        self.result.ticks += 1
-        self.result.sim_time_s = time_s
-        self._last_tick_s = time_s
-        return out
+        return sent
 
     def _session_step(self, aircraft: _Aircraft, time_s: float) -> list[Any]:
         """One aircraft's handshake requests and expired acknowledgements at ``time_s``."""
@@ -312,11 +302,11 @@ class GuidanceClient:
             assert session.dialect is not None
             assert session.limits is not None
             aircraft.output = AircraftOutput(session.dialect, session.limits, self._rule)
-        if session.released is not None and not aircraft.reported:
-            aircraft.reported = True
+        if session.released is not None and aircraft.reported != session.released:
+            aircraft.reported = session.released
             at_s, mode = session.released
             print(f"formation guide: {session.describe()} was switched to {mode} at {at_s:.2f} s by someone "
-                  "else; no longer commanding it", file=sys.stderr)
+                  "else; not commanding it while it is out of the commanded mode", file=sys.stderr)
         return packets
 
     # --- the loop --------------------------------------------------------------------------
@@ -398,6 +388,8 @@ class GuidanceClient:
         """guidance.npz and guidance.json into the output folder, if there is one."""
         self.result.clock = "" if self._clock is None else self._clock.value
         tally(self.result, {name: (a.session, a.output) for name, a in self._aircraft.items()})
+        self.result.events = self._watch.event_records()
+        self.result.final_parents = self._watch.final_parents()
         if self._out_dir is None:
             return
         self._out_dir.mkdir(parents=True, exist_ok=True)

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence, Set
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,6 +12,8 @@ import numpy as np
 
 from guidance.controller import GuidanceCommand, VirtualLeader
 from guidance.formation import Motion
+from guidance.reparent import PROFILE
+from guidance.tree import Link
 from sitl.bridge.clock import tick_count
 from sitl.guide.autopilot import AutopilotSession
 from sitl.guide.commands import AircraftOutput
@@ -27,6 +29,12 @@ _COLUMNS = (
 )
 #: ``wind_source`` where a vehicle was not seen (else :class:`sitl.guide.telemetry.WindUsed`).
 UNSEEN_SOURCE = -1
+#: ``effective_parent`` of the acting root and of a lost vehicle.
+NO_PARENT = -1
+#: ``effective_parent`` of a follower of the root's continued profile (guidance.reparent.PROFILE).
+PROFILE_PARENT = -2
+_PROFILE_COLUMNS = ("profile_north_m", "profile_east_m", "profile_heading_rad", "profile_speed_mps",
+                    "profile_turn_rate_rps")
 
 
 @dataclass
@@ -40,7 +48,10 @@ class GuideResult:
     answers but ACCEPTED, plus the unanswered. released: aircraft someone else took out of
     the commanded mode ({"time_s", "mode"}). aircraft: per aircraft, the dialect and the
     parameters read. error: why the guidance stopped early, if it did. lost_contact: the
-    endpoint went silent before the end.
+    endpoint went silent before the end. events: each loss, return, rejoin, re-parent and
+    succession ({"time_s", "vehicle", "kind", "from_parent", "to_parent", "why"},
+    :class:`guidance.reparent.Event`); final_parents: each vehicle's effective parent at the
+    end (None: the acting root, or lost; ``(profile)``: the root's continued profile).
     """
 
     ticks: int = 0
@@ -60,6 +71,8 @@ class GuideResult:
     commands: dict[str, dict[str, dict[str, int]]] = field(default_factory=dict)
     released: dict[str, dict[str, Any]] = field(default_factory=dict)
     aircraft: dict[str, dict[str, Any]] = field(default_factory=dict)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    final_parents: dict[str, str | None] = field(default_factory=dict)
 
 
 class GuideRecorder:
@@ -78,7 +91,13 @@ class GuideRecorder:
     was flown with (m/s toward north and east), and wind_source where it came from (int8:
     0 none, 1 WIND message, 2 estimate, -1 unseen); estimated_wind_*_mps, the estimate
     (NaN before one); measured_track_rad, the air-relative track (the heading given to the
-    law); measured_yaw_rad, ATTITUDE's yaw. NaN where not seen."""
+    law); measured_yaw_rad, ATTITUDE's yaw. NaN where not seen.
+    The links flown (:mod:`guidance.reparent`): effective_parent, per tick and follower, the
+    column of its effective parent (int16; :data:`NO_PARENT` for the acting root or a lost
+    vehicle, :data:`PROFILE_PARENT` for the root's continued profile), and
+    parent_offset_forward_m, parent_offset_right_m the (composed) offset from it, m; lost,
+    whether the vehicle was lost; profile_*: the continued profile's pose and (v, omega)
+    (1-D, NaN while a flown root has not been lost)."""
 
     def __init__(self, mission: Mission) -> None:
         self.names = mission.tree.names
@@ -89,6 +108,10 @@ class GuideRecorder:
         self.seen = np.zeros(n, dtype=bool)
         self.arrays = {key: np.full(shape, np.nan) for key in _COLUMNS}
         self.wind_source = np.full(shape, UNSEEN_SOURCE, dtype=np.int8)
+        self.effective_parent = np.full(shape, NO_PARENT, dtype=np.int16)
+        self.lost = np.zeros(shape, dtype=bool)
+        self.link_arrays = {key: np.full(shape, np.nan) for key in ("parent_offset_forward_m", "parent_offset_right_m")}
+        self.profile = {key: np.full(n, np.nan) for key in _PROFILE_COLUMNS}
 
     def record(
         self,
@@ -131,6 +154,26 @@ class GuideRecorder:
             a["root_north_m"][k, 0], a["root_east_m"][k, 0] = leader.pose.x_m, leader.pose.y_m
             a["root_heading_rad"][k, 0] = leader.pose.theta_rad
 
+    def record_links(self, time_s: float, links: Sequence[Link], profile: VirtualLeader | None,
+                     lost: Set[str]) -> None:
+        """Row round(time_s * guidance_hz) of the links flown, who is lost and the continued profile."""
+        k = int(round(time_s * self.guidance_hz))
+        if not 0 <= k < len(self.time_s):
+            return
+        column = {name: n for n, name in enumerate(self.names)} | {PROFILE: PROFILE_PARENT}
+        for link in links:
+            n = column[link.name]
+            self.effective_parent[k, n] = column[link.parent]
+            self.link_arrays["parent_offset_forward_m"][k, n] = link.offset.forward_m
+            self.link_arrays["parent_offset_right_m"][k, n] = link.offset.right_m
+        for name in lost:
+            self.lost[k, column[name]] = True
+        if profile is not None:
+            m = profile.motion()
+            for key, value in zip(_PROFILE_COLUMNS, (m.north_m, m.east_m, m.heading_rad, m.speed_mps,
+                                                     m.turn_rate_rps), strict=True):
+                self.profile[key][k] = value
+
     def _observe(self, k: int, n: int, observation: WindObservation) -> None:
         a = self.arrays
         a["used_wind_north_mps"][k, n], a["used_wind_east_mps"][k, n] = observation.wind_ne_mps
@@ -143,7 +186,8 @@ class GuideRecorder:
     def save(self, path: Path) -> None:
         columns: dict[str, Any] = {
             "time_s": self.time_s, "names": np.array(self.names), "seen": self.seen, **self.arrays,
-            "wind_source": self.wind_source,
+            "wind_source": self.wind_source, "effective_parent": self.effective_parent, "lost": self.lost,
+            **self.link_arrays, **self.profile,
         }
         np.savez(path, **columns)
 
@@ -154,6 +198,8 @@ def tally(result: GuideResult, aircraft: Mapping[str, tuple[AutopilotSession, Ai
         result.commands[name] = session.acks.counts
         if session.released is not None:
             result.released[name] = {"time_s": session.released[0], "mode": session.released[1]}
+            if session.reengaged:
+                result.released[name]["commanded_again_s"] = session.reengaged
         result.aircraft[name] = {
             "system": session.system_id,
             "dialect": None if session.dialect is None else session.dialect.name,

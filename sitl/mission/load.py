@@ -27,6 +27,7 @@ from sitl.mission.schema import (
     VehicleSpec,
 )
 from sitl.mission.tables import (
+    check_successor,
     read_gains,
     read_home,
     read_leader,
@@ -71,6 +72,8 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     leader = read_leader(r, data)
     fleet = read_vehicles(r, data, leader)
     tree = build_tree(r, fleet) if fleet.names_ok else None  # a name fault would garble every tree message
+    if tree is not None:
+        check_successor(r, leader, tree)
     if fleet.names_ok:
         check_wind(r, wind, fleet, leader.name if leader.virtual else None)
     ground_root = leader.virtual and leader.frame is LeaderFrame.GROUND
@@ -102,4 +105,6 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         home_point=home,
         description=header.description,
         leader_frame=leader.frame,
+        parent_timeout_s=header.parent_timeout_s,
+        successor=leader.successor,
     )

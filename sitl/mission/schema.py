@@ -1,7 +1,8 @@
 """What a mission file holds once read and checked: the dataclasses, their defaults, and
 the keys each TOML table accepts.
 
-    [mission]   name, description, duration_s, tolerance_m, clock ("lockstep" | "realtime"), speedup
+    [mission]   name, description, duration_s, tolerance_m, clock ("lockstep" | "realtime"), speedup,
+                parent_timeout_s (silence after which an aircraft is lost, docs/leader-loss.md)
     [rates]     physics_hz, guidance_hz, telemetry_hz (default: guidance_hz)
     [gains]     k1_mps, k2_rps, saturation ("radial" | "tanh" | "algebraic"), length_scale_m, hold_speed_mps
     [wind]      north_mps, east_mps, turbulence ("none" | "light" | "moderate" | "severe"), seed,
@@ -10,7 +11,9 @@ the keys each TOML table accepts.
                 vehicles (names; default every flown vehicle)
     [home]      lat_deg, lon_deg, alt_m
     [sitl]      bind ("127.0.0.1:14560"), outputs (["127.0.0.1:14550"]), failsafe_timeout_s
-    [leader]    name, virtual (bool); a virtual root's north_m, east_m, heading_deg, altitude_m and
+    [leader]    name, virtual (bool), successor (a flown root's follower that takes its place when it
+                is lost; default its first child, docs/leader-loss.md); a virtual root's north_m,
+                east_m, heading_deg, altitude_m and
                 frame ("ground" | "air": its segments flown over the ground or in the air mass);
                 [[leader.segments]] duration_s, airspeed_mps, turn_rate_rps | turn_rate_dps, ramp_s
     [[vehicles]] name, aircraft ("c172p" | "J3Cub" | "unicycle"), parent, offset_m = [forward, right],
@@ -45,7 +48,7 @@ START_MODES = ("LOITER", "GUIDED", "CIRCLE", "RTL")
 DEFAULT_START_MODE = "LOITER"
 
 TOP_KEYS = {"mission", "rates", "gains", "wind", "home", "sitl", "leader", "vehicles"}
-MISSION_KEYS = {"name", "description", "duration_s", "tolerance_m", "clock", "speedup"}
+MISSION_KEYS = {"name", "description", "duration_s", "tolerance_m", "clock", "speedup", "parent_timeout_s"}
 RATE_KEYS = {"physics_hz", "guidance_hz", "telemetry_hz"}
 GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps"}
 WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "independent_turbulence", "gusts"}
@@ -53,7 +56,8 @@ GUST_KEYS = {"start_s", "duration_s", "north_mps", "east_mps", "down_mps", "ramp
 HOME_KEYS = {"lat_deg", "lon_deg", "alt_m"}
 SITL_KEYS = {"bind", "outputs", "failsafe_timeout_s"}
 LEADER_KEYS = {
-    "name", "virtual", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m", "frame",
+    "name", "virtual", "successor", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m",
+    "frame",
 }
 SEGMENT_KEYS = {"duration_s", "airspeed_mps", "turn_rate_rps", "turn_rate_dps", "ramp_s"}
 VEHICLE_KEYS = {
@@ -153,7 +157,9 @@ class WindSpec:
 @dataclass(frozen=True)
 class MissionTable:
     """The [mission] table: name, description, run length duration_s, s, the tracking
-    tolerance_m, m, the bridge's clock and its real-time speedup (dimensionless)."""
+    tolerance_m, m, the bridge's clock and its real-time speedup (dimensionless), and
+    parent_timeout_s, s: telemetry silence after which an aircraft is lost
+    (:mod:`sitl.guide.liveness` says why 2 s)."""
 
     name: str
     duration_s: float
@@ -161,6 +167,7 @@ class MissionTable:
     tolerance_m: float = 5.0
     clock: Clock = Clock.LOCKSTEP
     speedup: float = 1.0
+    parent_timeout_s: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -168,6 +175,8 @@ class Mission:
     """A loaded, validated mission.
 
     home_point is the origin of the local frame; ``home`` gives it as (lat_deg, lon_deg, alt_m).
+    parent_timeout_s: see :class:`MissionTable`. successor: who takes a lost flown root's
+    place (None: its first child in file order; :mod:`guidance.reparent`).
     """
 
     path: str
@@ -187,6 +196,8 @@ class Mission:
     description: str = ""
     leader_frame: LeaderFrame = LeaderFrame.GROUND
     extras: dict[str, Any] = field(default_factory=dict)
+    parent_timeout_s: float = 2.0
+    successor: str | None = None
 
     @property
     def wind_ne_mps(self) -> tuple[float, float]:

@@ -18,6 +18,7 @@ from guidance.profile import LeaderProfile, Segment
 from guidance.saturation import Saturation, SaturationKind
 from guidance.se2 import Pose
 from guidance.tracker import TrackerGains
+from guidance.tree import FormationTree
 from sitl.bridge.clock import Clock
 from sitl.mission.reader import Reader, type_name
 from sitl.mission.schema import (
@@ -71,6 +72,7 @@ class LeaderTable:
     start: Pose | None = None
     altitude_m: float = 0.0
     frame: LeaderFrame = _DEFAULT_FRAME
+    successor: str | None = None
 
 
 def read_mission_table(r: Reader, data: dict, default_name: str) -> MissionTable:
@@ -87,7 +89,9 @@ def read_mission_table(r: Reader, data: dict, default_name: str) -> MissionTable
     clock_text = r.string(m, "clock", "mission", default=default_clock.value, choices=choices)
     clock = Clock(clock_text) if clock_text in choices else default_clock
     speedup = r.number(m, "speedup", "mission", default=field_default(MissionTable, "speedup"), positive=True)
-    return MissionTable(name, duration_s, description, tolerance_m, clock, speedup)
+    timeout_s = r.number(m, "parent_timeout_s", "mission", default=field_default(MissionTable, "parent_timeout_s"),
+                         positive=True)
+    return MissionTable(name, duration_s, description, tolerance_m, clock, speedup, timeout_s)
 
 
 def read_rates(r: Reader, data: dict) -> Rates:
@@ -246,11 +250,14 @@ def read_leader(r: Reader, data: dict) -> LeaderTable:
     name = r.string(t, "name", "leader")
     virtual = r.boolean(t, "virtual", "leader", default=False)
     profile = read_profile(r, t)
+    successor = r.string(t, "successor", "leader", default="") or None
+    if virtual and successor is not None:
+        r.problem("leader.successor", "a virtual leader is never lost, so it takes no successor")
     if not virtual:
         for key in VIRTUAL_ONLY_KEYS:
             if key in t:
                 r.problem(f"leader.{key}", _FLOWN_ROOT_REASONS.get(key, _FLOWN_ROOT_REASONS["start"]))
-        return LeaderTable(name, virtual, profile)
+        return LeaderTable(name, virtual, profile, successor=successor)
     start = Pose(
         r.angle(t, "heading", "leader", default=0.0),
         r.number(t, "north_m", "leader", default=0.0),
@@ -297,3 +304,14 @@ def _read_segment(r: Reader, seg: dict, k: int) -> Segment | None:
     if len(r.problems) > before:
         return None
     return Segment(duration_s, airspeed_mps, turn_rate_rps, ramp_s)
+
+
+def check_successor(r: Reader, leader: LeaderTable, tree: FormationTree) -> None:
+    """[leader] successor must be a direct follower of the root: the one that flies the
+    root's profile from its own slot when the root is lost (docs/leader-loss.md)."""
+    if leader.successor is None:
+        return
+    children = [m.name for m in tree.children(tree.root.name)]
+    if leader.successor not in children:
+        r.problem("leader.successor", f"expected the name of a vehicle whose parent is {tree.root.name!r} "
+                  f"({', '.join(children) or 'none'}), got {leader.successor!r}")
