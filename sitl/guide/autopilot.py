@@ -214,7 +214,7 @@ class AutopilotSession:
         was_commandable = self.mode is not None and self.dialect.is_commandable(self.mode)
         self.mode = heartbeat.custom_mode
         commandable = self.dialect.is_commandable(heartbeat.custom_mode)
-        if self.phase is Phase.ENGAGE and commandable and self._engage_asked:
+        if self.phase is Phase.ENGAGE and commandable and self._engage_asked and self._refusal is None:
             self._commanding(now_s)
         elif self.phase is Phase.COMMANDING and not commandable:
             self._released_to = self.dialect.mode_name(heartbeat.custom_mode)

@@ -393,5 +393,5 @@ class GuidanceClient:
         if self._out_dir is None:
             return
         self._out_dir.mkdir(parents=True, exist_ok=True)
-        self._recorder.save(self._out_dir / "guidance.npz")
+        self._recorder.save(self._out_dir / "guidance.npz", self.result.final_parents)
         (self._out_dir / "guidance.json").write_text(json.dumps(asdict(self.result), indent=2))

@@ -9,7 +9,8 @@ An aircraft that has been alive (heard, and in the commanded mode) is lost when 
   1e-8 over a 30 minute flight of five aircraft, while a parent really gone is followed
   blind for only 2 s (90 m at 45 m/s, along the arc the law predicts it on);
 - mode: its HEARTBEAT's custom_mode is not the commanded one (ArduPlane: GUIDED), whoever
-  changed it;
+  changed it, or it is back in that mode but not yet handed to the guidance (its request
+  for the mode not yet answered, or refused: someone else holds it);
 - a dead engine: VFR_HUD.throttle (the inner loop's demand, %) at or above
   :data:`ENGINE_OUT_THROTTLE_PCT` while VFR_HUD.climb is below :data:`ENGINE_OUT_SINK_MPS`
   and the aircraft is more than :data:`ENGINE_OUT_DEFICIT_M` below its commanded altitude,
@@ -95,6 +96,8 @@ class Liveness:
         dialect = session.dialect
         if dialect is not None and session.mode is not None and not dialect.is_commandable(session.mode):
             return f"switched to {dialect.mode_name(session.mode)}"
+        if not session.commandable:
+            return "in the commanded mode, not handed to the guidance"
         if self._engine_out(name, w, now_s, telemetry):
             return "descending with a dead engine"
         return None

@@ -108,9 +108,13 @@ class GuideRecorder:
         self.seen = np.zeros(n, dtype=bool)
         self.arrays = {key: np.full(shape, np.nan) for key in _COLUMNS}
         self.wind_source = np.full(shape, UNSEEN_SOURCE, dtype=np.int8)
+        # ticks not recorded keep the mission's own links
         self.effective_parent = np.full(shape, NO_PARENT, dtype=np.int16)
         self.lost = np.zeros(shape, dtype=bool)
         self.link_arrays = {key: np.full(shape, np.nan) for key in ("parent_offset_forward_m", "parent_offset_right_m")}
+        self._column = {name: n for n, name in enumerate(self.names)} | {PROFILE: PROFILE_PARENT}
+        for link in mission.tree.links:
+            self._set_link(slice(None), link)
         self.profile = {key: np.full(n, np.nan) for key in _PROFILE_COLUMNS}
 
     def record(
@@ -160,19 +164,24 @@ class GuideRecorder:
         k = int(round(time_s * self.guidance_hz))
         if not 0 <= k < len(self.time_s):
             return
-        column = {name: n for n, name in enumerate(self.names)} | {PROFILE: PROFILE_PARENT}
+        self.effective_parent[k] = NO_PARENT
+        for array in self.link_arrays.values():
+            array[k] = np.nan
         for link in links:
-            n = column[link.name]
-            self.effective_parent[k, n] = column[link.parent]
-            self.link_arrays["parent_offset_forward_m"][k, n] = link.offset.forward_m
-            self.link_arrays["parent_offset_right_m"][k, n] = link.offset.right_m
+            self._set_link(k, link)
         for name in lost:
-            self.lost[k, column[name]] = True
+            self.lost[k, self._column[name]] = True
         if profile is not None:
             m = profile.motion()
             for key, value in zip(_PROFILE_COLUMNS, (m.north_m, m.east_m, m.heading_rad, m.speed_mps,
                                                      m.turn_rate_rps), strict=True):
                 self.profile[key][k] = value
+
+    def _set_link(self, rows: int | slice, link: Link) -> None:
+        n = self._column[link.name]
+        self.effective_parent[rows, n] = self._column[link.parent]
+        self.link_arrays["parent_offset_forward_m"][rows, n] = link.offset.forward_m
+        self.link_arrays["parent_offset_right_m"][rows, n] = link.offset.right_m
 
     def _observe(self, k: int, n: int, observation: WindObservation) -> None:
         a = self.arrays
@@ -183,8 +192,11 @@ class GuideRecorder:
         a["measured_yaw_rad"][k, n] = observation.yaw_rad
         self.wind_source[k, n] = int(observation.used)
 
-    def save(self, path: Path) -> None:
+    def save(self, path: Path, final_parents: Mapping[str, str | None] | None = None) -> None:
+        """Write guidance.npz; ``final_parents``: each member's parent at the end ('' for none)."""
+        finals = final_parents or {}
         columns: dict[str, Any] = {
+            "final_parent": np.array([finals.get(name) or "" for name in self.names]),
             "time_s": self.time_s, "names": np.array(self.names), "seen": self.seen, **self.arrays,
             "wind_source": self.wind_source, "effective_parent": self.effective_parent, "lost": self.lost,
             **self.link_arrays, **self.profile,

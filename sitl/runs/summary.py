@@ -22,6 +22,7 @@ from sitl.mission.load import UNICYCLE, Mission, VehicleSpec
 from sitl.runs.tracks import (
     GuidanceRecord,
     Track,
+    final_parent,
     follower_figures,
     load_guidance_record,
     member_tracks,
@@ -43,7 +44,7 @@ class VehicleSummary:
     at settled_from_s (the run's second half, for every follower). wind_used_rms_error_mps,
     wind_estimate_rms_error_mps: RMS error of the wind the guidance used and of its own
     estimate against the true wind over the settled part, m/s; None when the run did not
-    record them."""
+    record them. final_parent: the parent it followed at the end (docs/leader-loss.md)."""
 
     name: str
     system_id: int
@@ -71,6 +72,7 @@ class VehicleSummary:
     lost_contact: bool
     wind_used_rms_error_mps: float | None = None
     wind_estimate_rms_error_mps: float | None = None
+    final_parent: str | None = None
 
 
 @dataclass(frozen=True)
@@ -217,7 +219,7 @@ def vehicle_summary(
     commanded = None if guidance is None else guidance.column("commanded_airspeed_mps", spec.name)
     if commanded is not None and np.isfinite(commanded).any():
         min_commanded = float(np.nanmin(commanded))
-    formation = follower_figures(mission, spec.name, truth, tracks)
+    formation = follower_figures(mission, spec.name, truth, tracks, guidance)
     settled_from_s = formation.settled_from_s
     if settled_from_s is None:
         settled_from_s = float(truth.time_s[settled_start(truth.time_s)])
@@ -252,6 +254,7 @@ def vehicle_summary(
         lost_contact=bool(truth.failsafe[-1, n]) or failsafe_s >= mission.duration_s - 1e-9,
         wind_used_rms_error_mps=used_error,
         wind_estimate_rms_error_mps=estimate_error,
+        final_parent=final_parent(mission, guidance, spec.name),
     )
 
 

@@ -174,17 +174,25 @@ def wind_rms_error_mps(
 
 #: guidance.npz columns the summary reads, when the run wrote them (older runs lack the winds).
 GUIDANCE_COLUMNS = ("commanded_airspeed_mps", "used_wind_north_mps", "used_wind_east_mps",
-                    "estimated_wind_north_mps", "estimated_wind_east_mps")
+                    "estimated_wind_north_mps", "estimated_wind_east_mps", "effective_parent",
+                    "parent_offset_forward_m", "parent_offset_right_m", "lost")
+#: The continued profile's pose and velocity in guidance.npz (1-D: one per tick).
+PROFILE_COLUMNS = ("profile_north_m", "profile_east_m", "profile_heading_rad", "profile_speed_mps",
+                   "profile_turn_rate_rps")
+#: effective_parent's codes (sitl.guide.recorder): the acting root or a lost vehicle; the continued profile.
+NO_PARENT, PROFILE_PARENT = -1, -2
 
 
 @dataclass(frozen=True)
 class GuidanceRecord:
-    """What the summary reads of guidance.npz: tick times (s), member names, and the
-    columns of :data:`GUIDANCE_COLUMNS` it holds, each (ticks, members)."""
+    """What the summary reads of guidance.npz: tick times (s), member names, the columns
+    of :data:`GUIDANCE_COLUMNS` it holds, each (ticks, members), those of
+    :data:`PROFILE_COLUMNS` (ticks), and each member's parent at the end, if recorded."""
 
     time_s: np.ndarray
     names: list[str]
     columns: dict[str, np.ndarray]
+    final_parents: dict[str, str | None] | None = None
 
     def column(self, key: str, name: str) -> np.ndarray | None:
         """Member ``name``'s column ``key`` over time; None if the record lacks either."""
@@ -198,8 +206,62 @@ def load_guidance_record(run_dir: Path) -> GuidanceRecord | None:
     if not (run_dir / "guidance.npz").exists():
         return None
     with np.load(run_dir / "guidance.npz") as g:
-        return GuidanceRecord(g["time_s"].copy(), [str(n) for n in g["names"]],
-                              {key: g[key].copy() for key in GUIDANCE_COLUMNS if key in g.files})
+        names = [str(n) for n in g["names"]]
+        finals = ({n: str(p) or None for n, p in zip(names, g["final_parent"], strict=True)}
+                  if "final_parent" in g.files else None)
+        return GuidanceRecord(g["time_s"].copy(), names,
+                              {key: g[key].copy() for key in GUIDANCE_COLUMNS + PROFILE_COLUMNS if key in g.files},
+                              finals)
+
+
+def final_parent(mission: Mission, guidance: GuidanceRecord | None, name: str) -> str | None:
+    """The parent ``name`` followed at the end of the run (None: the acting root, or lost;
+    ``(profile)``: the root's continued profile); the mission's when the run did not say."""
+    if guidance is None or guidance.final_parents is None or name not in guidance.final_parents:
+        return mission.tree.member(name).parent
+    return guidance.final_parents[name]
+
+
+def effective_distances(name: str, truth: Truth, tracks: dict[str, Track],
+                        guidance: GuidanceRecord | None) -> tuple[np.ndarray, Track] | None:
+    """Member ``name``'s distance to its slot at each truth tick, m, against the parent it
+    flew then and the (composed) offset from it (guidance.npz effective_parent,
+    parent_offset_*; docs/leader-loss.md): 0 while it was the acting root, NaN while lost;
+    with the track of its parent at the end. None when the run did not record its links or
+    it was never a follower."""
+    parents = None if guidance is None else guidance.column("effective_parent", name)
+    if guidance is None or parents is None or name not in tracks:
+        return None
+    hz = 1.0 / (guidance.time_s[1] - guidance.time_s[0]) if len(guidance.time_s) > 1 else 1.0
+    rows = np.clip(np.round(truth.time_s * hz).astype(int), 0, len(guidance.time_s) - 1)
+    parent = parents[rows].astype(int)
+    if (parent == NO_PARENT).all():
+        return None
+    forward = guidance.column("parent_offset_forward_m", name)
+    right = guidance.column("parent_offset_right_m", name)
+    lost = guidance.column("lost", name)
+    assert forward is not None
+    assert right is not None
+    forward, right = forward[rows], right[rows]
+    distance = np.zeros(len(rows))
+    if lost is not None:
+        distance[lost[rows].astype(bool)] = np.nan
+    followed = parent != NO_PARENT
+    profile = _profile_track(guidance, rows)
+    for p, f, r in np.unique(np.stack([parent[followed], forward[followed], right[followed]], axis=1), axis=0):
+        mask = followed & (parent == p) & (forward == f) & (right == r)
+        parent_track = profile if p == PROFILE_PARENT else tracks[guidance.names[int(p)]]
+        distance[mask] = target_distances(parent_track, tracks[name], float(f), float(r))[mask]
+    last = int(parent[-1])
+    final = profile if last == PROFILE_PARENT else tracks[guidance.names[last]] if last >= 0 else tracks[name]
+    return distance, final
+
+
+def _profile_track(guidance: GuidanceRecord, rows: np.ndarray) -> Track:
+    """The continued profile at the truth's rows (NaN before a flown root was lost)."""
+    nan = np.full(len(rows), np.nan)
+    parts = [guidance.columns[key][rows] if key in guidance.columns else nan for key in PROFILE_COLUMNS]
+    return Track(*parts)
 
 
 def wind_errors(truth: Truth, guidance: GuidanceRecord | None, name: str, from_s: float) -> tuple[float | None, ...]:
@@ -233,20 +295,33 @@ class FollowerFigures:
     relative_m: list[float] | None = None
 
 
-def follower_figures(mission: Mission, name: str, truth: Truth, tracks: dict[str, Track]) -> FollowerFigures:
-    """Formation figures of member ``name``: none for the root."""
+def follower_figures(mission: Mission, name: str, truth: Truth, tracks: dict[str, Track],
+                     guidance: GuidanceRecord | None = None) -> FollowerFigures:
+    """Formation figures of member ``name``, against the parents it flew (``guidance``'s
+    links, :func:`effective_distances`) or else its parent in the mission: none for a root
+    that never followed. Ticks while it was lost are left out of the figures, and count as
+    not converged."""
     member = mission.tree.member(name)
-    if member.parent is None or member.offset is None:
+    effective = effective_distances(name, truth, tracks, guidance)
+    if effective is not None:
+        distance, parent = effective
+    elif member.parent is None or member.offset is None:
         return FollowerFigures()
-    parent, own = tracks[member.parent], tracks[name]
-    distance = target_distances(parent, own, member.offset.forward_m, member.offset.right_m)
+    else:
+        parent = tracks[member.parent]
+        distance = target_distances(parent, tracks[name], member.offset.forward_m, member.offset.right_m)
+    own = tracks[name]
     n_ticks = len(truth.time_s)
-    last_fifth = slice(int(math.floor(0.8 * (n_ticks - 1))), n_ticks)
+    last_fifth = distance[int(math.floor(0.8 * (n_ticks - 1))):]
+    last_fifth = last_fifth[np.isfinite(last_fifth)]
     convergence = convergence_time(truth.time_s, distance, mission.tolerance_m)
     first = settled_start(truth.time_s)
-    stats = error_statistics(distance[first:])
+    settled = distance[first:][np.isfinite(distance[first:])]
+    if len(settled) == 0 or len(last_fifth) == 0:
+        return FollowerFigures(settled_from_s=float(truth.time_s[first]))
+    stats = error_statistics(settled)
     return FollowerFigures(
-        final_m=float(np.sqrt(np.mean(distance[last_fifth] ** 2))),
+        final_m=float(np.sqrt(np.mean(last_fifth ** 2))),
         statistics=(stats.mean_m, stats.rms_m, stats.p95_m, stats.max_m),
         settled_from_s=float(truth.time_s[first]),
         convergence_s=convergence,
