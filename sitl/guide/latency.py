@@ -21,12 +21,13 @@ from __future__ import annotations
 import math
 import statistics
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from guidance.controller import FormationController
 from guidance.formation import Motion
 from guidance.prediction import predict_motion
+from guidance.tree import Link
 from sitl.guide.recorder import GuideResult
 from sitl.guide.telemetry import AircraftTelemetry
 
@@ -102,18 +103,20 @@ class LatencyCompensation:
         return max((link.delay_s(self.delay_bound_s) for link in self.links.values()), default=0.0)
 
     def motions_at_action(
-        self, tick_s: float, motions: Mapping[str, Motion], controller: FormationController, synchronized: bool
+        self, tick_s: float, motions: Mapping[str, Motion], controller: FormationController, synchronized: bool,
+        links: Sequence[Link] | None = None,
     ) -> dict[str, Motion]:
         """``motions`` (the law's input at ``tick_s``) without the stale ones, the parents'
         with their (v', omega') estimated by ``controller`` from their sample times, each
         predicted to when the commands act. ``synchronized``: the tick and time_boot_ms are
-        one clock (lockstep)."""
+        one clock (lockstep). ``links``: the links flown (default the tree's; after a loss,
+        :mod:`guidance.reparent`'s), which say who is a parent."""
         ages = self.ages = {}
         for name, motion in motions.items():
             if motion.sample_time_s is not None:
                 ages[name] = self.observe(name, tick_s, motion.sample_time_s, synchronized)
         lead = self.lead_s()
-        parents = {link.parent for link in controller.spec.tree.links}
+        parents = {link.parent for link in (controller.spec.tree.links if links is None else links)}
         out = {}
         for name, motion in motions.items():
             age = ages.get(name, 0.0)

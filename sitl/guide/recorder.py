@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence, Set
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,6 +12,8 @@ import numpy as np
 
 from guidance.controller import GuidanceCommand, VirtualLeader
 from guidance.formation import Motion
+from guidance.reparent import PROFILE
+from guidance.tree import Link
 from sitl.bridge.clock import tick_count
 from sitl.guide.autopilot import AutopilotSession
 from sitl.guide.commands import AircraftOutput
@@ -27,6 +29,12 @@ _COLUMNS = (
 )
 #: ``wind_source`` where a vehicle was not seen (else :class:`sitl.guide.telemetry.WindUsed`).
 UNSEEN_SOURCE = -1
+#: ``effective_parent`` of the acting root and of a lost vehicle.
+NO_PARENT = -1
+#: ``effective_parent`` of a follower of the root's continued profile (guidance.reparent.PROFILE).
+PROFILE_PARENT = -2
+_PROFILE_COLUMNS = ("profile_north_m", "profile_east_m", "profile_heading_rad", "profile_speed_mps",
+                    "profile_turn_rate_rps")
 
 
 @dataclass
@@ -45,6 +53,10 @@ class GuideResult:
     (:class:`sitl.guide.telemetry.AircraftTelemetry`); stale_motions: aircraft-ticks whose
     sample was too old to fly against; link_delay_s: per aircraft, the last one-way delay
     estimate, s (:mod:`sitl.guide.latency`).
+    endpoint went silent before the end. events: each loss, return, rejoin, re-parent and
+    succession ({"time_s", "vehicle", "kind", "from_parent", "to_parent", "why"},
+    :class:`guidance.reparent.Event`); final_parents: each vehicle's effective parent at the
+    end (None: the acting root, or lost; ``(profile)``: the root's continued profile).
     """
 
     ticks: int = 0
@@ -68,6 +80,8 @@ class GuideResult:
     released: dict[str, dict[str, Any]] = field(default_factory=dict)
     aircraft: dict[str, dict[str, Any]] = field(default_factory=dict)
     link_delay_s: dict[str, float] = field(default_factory=dict)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    final_parents: dict[str, str | None] = field(default_factory=dict)
 
 
 class GuideRecorder:
@@ -86,7 +100,13 @@ class GuideRecorder:
     was flown with (m/s toward north and east), and wind_source where it came from (int8:
     0 none, 1 WIND message, 2 estimate, -1 unseen); estimated_wind_*_mps, the estimate
     (NaN before one); measured_track_rad, the air-relative track (the heading given to the
-    law); measured_yaw_rad, ATTITUDE's yaw. NaN where not seen."""
+    law); measured_yaw_rad, ATTITUDE's yaw. NaN where not seen.
+    The links flown (:mod:`guidance.reparent`): effective_parent, per tick and follower, the
+    column of its effective parent (int16; :data:`NO_PARENT` for the acting root or a lost
+    vehicle, :data:`PROFILE_PARENT` for the root's continued profile), and
+    parent_offset_forward_m, parent_offset_right_m the (composed) offset from it, m; lost,
+    whether the vehicle was lost; profile_*: the continued profile's pose and (v, omega)
+    (1-D, NaN while a flown root has not been lost)."""
 
     def __init__(self, mission: Mission) -> None:
         self.names = mission.tree.names
@@ -97,6 +117,14 @@ class GuideRecorder:
         self.seen = np.zeros(n, dtype=bool)
         self.arrays = {key: np.full(shape, np.nan) for key in _COLUMNS}
         self.wind_source = np.full(shape, UNSEEN_SOURCE, dtype=np.int8)
+        # ticks not recorded keep the mission's own links
+        self.effective_parent = np.full(shape, NO_PARENT, dtype=np.int16)
+        self.lost = np.zeros(shape, dtype=bool)
+        self.link_arrays = {key: np.full(shape, np.nan) for key in ("parent_offset_forward_m", "parent_offset_right_m")}
+        self._column = {name: n for n, name in enumerate(self.names)} | {PROFILE: PROFILE_PARENT}
+        for link in mission.tree.links:
+            self._set_link(slice(None), link)
+        self.profile = {key: np.full(n, np.nan) for key in _PROFILE_COLUMNS}
 
     def record(
         self,
@@ -139,6 +167,31 @@ class GuideRecorder:
             a["root_north_m"][k, 0], a["root_east_m"][k, 0] = leader.pose.x_m, leader.pose.y_m
             a["root_heading_rad"][k, 0] = leader.pose.theta_rad
 
+    def record_links(self, time_s: float, links: Sequence[Link], profile: VirtualLeader | None,
+                     lost: Set[str]) -> None:
+        """Row round(time_s * guidance_hz) of the links flown, who is lost and the continued profile."""
+        k = int(round(time_s * self.guidance_hz))
+        if not 0 <= k < len(self.time_s):
+            return
+        self.effective_parent[k] = NO_PARENT
+        for array in self.link_arrays.values():
+            array[k] = np.nan
+        for link in links:
+            self._set_link(k, link)
+        for name in lost:
+            self.lost[k, self._column[name]] = True
+        if profile is not None:
+            m = profile.motion()
+            for key, value in zip(_PROFILE_COLUMNS, (m.north_m, m.east_m, m.heading_rad, m.speed_mps,
+                                                     m.turn_rate_rps), strict=True):
+                self.profile[key][k] = value
+
+    def _set_link(self, rows: int | slice, link: Link) -> None:
+        n = self._column[link.name]
+        self.effective_parent[rows, n] = self._column[link.parent]
+        self.link_arrays["parent_offset_forward_m"][rows, n] = link.offset.forward_m
+        self.link_arrays["parent_offset_right_m"][rows, n] = link.offset.right_m
+
     def _observe(self, k: int, n: int, observation: WindObservation) -> None:
         a = self.arrays
         a["used_wind_north_mps"][k, n], a["used_wind_east_mps"][k, n] = observation.wind_ne_mps
@@ -148,10 +201,14 @@ class GuideRecorder:
         a["measured_yaw_rad"][k, n] = observation.yaw_rad
         self.wind_source[k, n] = int(observation.used)
 
-    def save(self, path: Path) -> None:
+    def save(self, path: Path, final_parents: Mapping[str, str | None] | None = None) -> None:
+        """Write guidance.npz; ``final_parents``: each member's parent at the end ('' for none)."""
+        finals = final_parents or {}
         columns: dict[str, Any] = {
+            "final_parent": np.array([finals.get(name) or "" for name in self.names]),
             "time_s": self.time_s, "names": np.array(self.names), "seen": self.seen, **self.arrays,
-            "wind_source": self.wind_source,
+            "wind_source": self.wind_source, "effective_parent": self.effective_parent, "lost": self.lost,
+            **self.link_arrays, **self.profile,
         }
         np.savez(path, **columns)
 
@@ -162,6 +219,8 @@ def tally(result: GuideResult, aircraft: Mapping[str, tuple[AutopilotSession, Ai
         result.commands[name] = session.acks.counts
         if session.released is not None:
             result.released[name] = {"time_s": session.released[0], "mode": session.released[1]}
+            if session.reengaged:
+                result.released[name]["commanded_again_s"] = session.reengaged
         result.aircraft[name] = {
             "system": session.system_id,
             "dialect": None if session.dialect is None else session.dialect.name,

@@ -36,6 +36,7 @@ from sitl.mission.schema import (
     VehicleSpec,
 )
 from sitl.mission.tables import (
+    check_successor,
     read_gains,
     read_home,
     read_leader,
@@ -81,6 +82,8 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     fleet = read_vehicles(r, data, leader)
     link, faults = read_link(r, data), read_faults(r, data)
     tree = build_tree(r, fleet) if fleet.names_ok else None  # a name fault would garble every tree message
+    if tree is not None:
+        check_successor(r, leader, tree)
     if fleet.names_ok:
         check_wind(r, wind, fleet, leader.name if leader.virtual else None)
         flown = [v.name for v in fleet.specs]
@@ -124,4 +127,6 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         link=link,
         faults=faults,
         min_separation_m=separation_m,
+        parent_timeout_s=header.parent_timeout_s,
+        successor=leader.successor,
     )

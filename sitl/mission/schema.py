@@ -2,7 +2,8 @@
 the keys each TOML table accepts.
 
     [mission]   name, description, duration_s, tolerance_m, clock ("lockstep" | "realtime"), speedup,
-                min_separation_m (default: the fleet's largest wingspan, docs/formations.md)
+                min_separation_m (default: the fleet's largest wingspan, docs/formations.md),
+                parent_timeout_s (silence after which an aircraft is lost, docs/leader-loss.md)
     [rates]     physics_hz, guidance_hz, telemetry_hz (default: guidance_hz)
     [gains]     k1_mps, k2_rps, saturation ("radial" | "tanh" | "algebraic"), length_scale_m, hold_speed_mps
     [wind]      north_mps, east_mps, turbulence ("none" | "light" | "moderate" | "severe"), seed,
@@ -11,7 +12,9 @@ the keys each TOML table accepts.
                 vehicles (names; default every flown vehicle)
     [home]      lat_deg, lon_deg, alt_m
     [sitl]      bind ("127.0.0.1:14560"), outputs (["127.0.0.1:14550"]), failsafe_timeout_s
-    [leader]    name, virtual (bool); a virtual root's north_m, east_m, heading_deg, altitude_m and
+    [leader]    name, virtual (bool), successor (a flown root's follower that takes its place when it
+                is lost; default its first child, docs/leader-loss.md); a virtual root's north_m,
+                east_m, heading_deg, altitude_m and
                 frame ("ground" | "air": its segments flown over the ground or in the air mass);
                 [[leader.segments]] duration_s, airspeed_mps, turn_rate_rps | turn_rate_dps, ramp_s
     [[vehicles]] name, aircraft ("c172p" | "J3Cub" | "unicycle"), parent, offset_m = [forward, right],
@@ -54,7 +57,9 @@ START_MODES = ("LOITER", "GUIDED", "CIRCLE", "RTL")
 DEFAULT_START_MODE = "LOITER"
 
 TOP_KEYS = {"mission", "rates", "gains", "wind", "home", "sitl", "leader", "vehicles", "link", "faults"}
-MISSION_KEYS = {"name", "description", "duration_s", "tolerance_m", "clock", "speedup", "min_separation_m"}
+MISSION_KEYS = {
+    "name", "description", "duration_s", "tolerance_m", "clock", "speedup", "min_separation_m", "parent_timeout_s",
+}
 RATE_KEYS = {"physics_hz", "guidance_hz", "telemetry_hz"}
 GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps"}
 WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "independent_turbulence", "gusts"}
@@ -66,7 +71,8 @@ LINK_VEHICLE_KEYS = LINK_DIRECTION_KEYS | {"uplink", "downlink"}
 LINK_KEYS = LINK_VEHICLE_KEYS | {"seed", "vehicles"}
 FAULT_KEYS = {"vehicle", "kind", "start_s", "end_s", "mode"}
 LEADER_KEYS = {
-    "name", "virtual", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m", "frame",
+    "name", "virtual", "successor", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m",
+    "frame",
 }
 SEGMENT_KEYS = {"duration_s", "airspeed_mps", "turn_rate_rps", "turn_rate_dps", "ramp_s"}
 VEHICLE_KEYS = {
@@ -166,9 +172,10 @@ class WindSpec:
 @dataclass(frozen=True)
 class MissionTable:
     """The [mission] table: name, description, run length duration_s, s, the tracking
-    tolerance_m, m, the bridge's clock and its real-time speedup (dimensionless), and the
+    tolerance_m, m, the bridge's clock and its real-time speedup (dimensionless), the
     closest two flown vehicles may come, min_separation_m, m (None: the fleet's largest
-    wingspan, :func:`sitl.mission.checks.default_min_separation_m`)."""
+    wingspan, :func:`sitl.mission.checks.default_min_separation_m`), and parent_timeout_s,
+    s: telemetry silence after which an aircraft is lost (:mod:`sitl.guide.liveness` says why 2 s)."""
 
     name: str
     duration_s: float
@@ -177,6 +184,7 @@ class MissionTable:
     clock: Clock = Clock.LOCKSTEP
     speedup: float = 1.0
     min_separation_m: float | None = None
+    parent_timeout_s: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -186,6 +194,8 @@ class Mission:
     home_point is the origin of the local frame; ``home`` gives it as (lat_deg, lon_deg, alt_m).
     link: every aircraft's radio ([link]); faults: the [[faults]] injected.
     min_separation_m: the closest two flown vehicles may come at any time, m (0: no limit).
+    parent_timeout_s: see :class:`MissionTable`. successor: who takes a lost flown root's
+    place (None: its first child in file order; :mod:`guidance.reparent`).
     """
 
     path: str
@@ -208,6 +218,8 @@ class Mission:
     extras: dict[str, Any] = field(default_factory=dict)
     link: LinkModel = field(default_factory=LinkModel)
     faults: tuple[Fault, ...] = ()
+    parent_timeout_s: float = 2.0
+    successor: str | None = None
 
     @property
     def wind_ne_mps(self) -> tuple[float, float]:
