@@ -34,6 +34,30 @@ def _connect_url(text: str) -> str:
     return text
 
 
+def _signing_key(args: argparse.Namespace, mission, command: str) -> bytes | None:
+    """The key ``--signing-key`` or the mission's ``[sitl] signing_key_file`` (relative to
+    the mission file) names, None for neither; SystemExit(2) with the file named if bad."""
+    from sitl.wire.signing import KeyFileError, read_key_file
+
+    if args.signing_key:
+        path, named = Path(args.signing_key), "--signing-key"
+    elif mission.sitl.signing_key_file:
+        path, named = Path(mission.path).parent / mission.sitl.signing_key_file, "[sitl] signing_key_file"
+    else:
+        return None
+    try:
+        return read_key_file(path)
+    except KeyFileError as err:
+        print(f"formation {command}: {named}: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def _add_signing_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--signing-key", metavar="FILE",
+                        help="MAVLink 2 signing key file: a one-line passphrase, as MAVProxy's `signing setup` "
+                        "takes it (default: the mission's [sitl] signing_key_file; docs/security.md)")
+
+
 def _rerun_url(text: str) -> str:
     from sitl.viewer.output import check_connect_url
 
@@ -126,6 +150,12 @@ def _sitl(args: argparse.Namespace) -> int:
     if args.progress_file:
         observers.append(ProgressFile(Path(args.progress_file)))
     host, port = args.bind or (mission.sitl.bind_host, mission.sitl.bind_port)
+    key = _signing_key(args, mission, "sitl")
+    from sitl.wire.signing import check_exposure
+
+    if (refusal := check_exposure(host, args.output or mission.sitl.outputs, key is not None, args.insecure)):
+        print(f"formation sitl: refusing to run: {refusal}", file=sys.stderr)
+        return 2
     config = BridgeConfig(
         duration_s=mission.duration_s,
         guidance_hz=mission.rates.guidance_hz,
@@ -144,10 +174,12 @@ def _sitl(args: argparse.Namespace) -> int:
     )
     vehicles = build_vehicles(mission)
     try:
-        bridge = Bridge(vehicles, config, observers)
+        bridge = Bridge(vehicles, config, observers, signing_key=key)
         if args.port_file:
             Path(args.port_file).write_text(f"{bridge.port}\n")
-        print(f"bridge: {len(vehicles)} vehicles on udp {host}:{bridge.port} ({config.clock})", file=sys.stderr)
+        signed = ", signed" if key is not None else ""
+        print(f"bridge: {len(vehicles)} vehicles on udp {host}:{bridge.port} ({config.clock}{signed})",
+              file=sys.stderr)
         result = bridge.run()
     finally:
         for v in vehicles:
@@ -165,7 +197,8 @@ def _guide(args: argparse.Namespace) -> int:
     mission = _load(args.mission)
     try:
         mutes = tuple(Mute.parse(m) for m in args.mute)
-        plan = plan_connections(args.connect, [v.name for v in mission.vehicles])
+        key = _signing_key(args, mission, "guide")
+        plan = plan_connections(args.connect, [v.name for v in mission.vehicles], key)
     except ValueError as err:
         print(f"formation guide: {err}", file=sys.stderr)
         return 2
@@ -201,11 +234,13 @@ def _run(args: argparse.Namespace) -> int:
     if args.no_rerun and (args.rrd or args.connect or args.spawn):
         print("formation run: --no-rerun contradicts --rrd, --connect and --spawn", file=sys.stderr)
         return 2
+    _signing_key(args, mission, "run")  # a bad key file is told before anything starts
     rerun = None if args.no_rerun else _rerun_output(args, "run", out_dir / RRD_NAME)
     bar = ProgressBar(mission.duration_s)
     try:
         result = run_mission(mission, out_dir, port=args.port, mutes=tuple(args.mute), rerun=rerun,
-                             progress=bar if bar.enabled else None, wind_source=args.wind_source)
+                             progress=bar if bar.enabled else None, wind_source=args.wind_source,
+                             signing_key_file=Path(args.signing_key) if args.signing_key else None)
     except RunError as err:
         bar.close()
         print(f"formation run: {err}", file=sys.stderr)
@@ -258,6 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     sitl.add_argument("--speedup", type=float, help="real-time speed-up factor")
     sitl.add_argument("--out", help="folder for tlogs, truth.npz and bridge.json")
     _add_rerun_flags(sitl, "write a Rerun recording of the run to PATH (.rrd)")
+    _add_signing_flag(sitl)
+    sitl.add_argument("--insecure", action="store_true",
+                      help="bind or send beyond loopback without a signing key (anyone there may steer)")
     sitl.add_argument("--port-file", help=argparse.SUPPRESS)
     sitl.add_argument("--progress-file", help=argparse.SUPPRESS)
     sitl.set_defaults(handler=_sitl)
@@ -272,6 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     guide.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
                        help="send nothing to NAME between START and END s of mission time (link-loss drill)")
     _add_wind_source_flag(guide)
+    _add_signing_flag(guide)
     guide.set_defaults(handler=_guide)
 
     run = sub.add_parser("run", help="fly a mission: bridge + guidance over MAVLink, tlogs and summary.json")
@@ -283,6 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_wind_source_flag(run)
     _add_rerun_flags(run, "where to write the Rerun recording (default RUN_FOLDER/run.rrd)")
     run.add_argument("--no-rerun", action="store_true", help="record nothing for Rerun")
+    run.add_argument("--signing-key", metavar="FILE",
+                     help="MAVLink 2 signing key file for both processes (default: the mission's [sitl] "
+                     "signing_key_file, else a fresh key written to RUN_FOLDER/signing.key; docs/security.md)")
     run.set_defaults(handler=_run)
 
     plot = sub.add_parser("plot", help="write PNG figures of a run folder (needs the 'plot' extra: matplotlib)")

@@ -193,10 +193,12 @@ def test_an_unbounded_unicycle_flies_the_papers_tiny_banks(tmp_path):
 
 
 @pytest.mark.sitl
-def test_only_the_peer_in_control_steers_until_every_vehicle_flies_on_its_own(tmp_path):
-    # the client rolls right until 1 s; an intruder asks for a left roll from 0.5 s on. Its
-    # targets count as not_in_control until GUIDED_TIMEOUT (1 s) after the client's last
-    # one (1.95 s), when no vehicle flies a forced attitude: then the intruder takes over.
+def test_only_the_peer_that_selected_guided_steers_and_speaking_first_takes_nothing(tmp_path):
+    # the client selects GUIDED at its first tick and rolls right until 2 s; an intruder asks
+    # for a left roll (and answers the lockstep ticks) from 0.5 s on. Control belongs to the
+    # peer that last selected GUIDED (sitl/bridge/control.py): the intruder's targets are
+    # not_in_control throughout, even once the client has gone quiet (GUIDED_TIMEOUT, 1 s,
+    # after its last target at 1.95 s), when GUIDED's own navigation flies.
     vehicles = [Unicycle(f"u{i}", airspeed_mps=40.0, physics_dt_s=0.05, envelope=C172) for i in range(2)]
     bridge = Bridge(vehicles, BridgeConfig(duration_s=5.0, bind_port=0, lockstep_timeout_s=0.05, out_dir=tmp_path,
                                            failsafe_timeout_s=1.0, start_modes=("GUIDED", "GUIDED")))
@@ -207,11 +209,11 @@ def test_only_the_peer_in_control_steers_until_every_vehicle_flies_on_its_own(tm
         if time_s >= 0.5:
             for sid in (1, 2):
                 intruder.sendto(pack(intruder_mav, roll_target(sid, -0.3)), ("127.0.0.1", bridge.port))
-            # it answers the lockstep tick too; that counts only once it is in control
             tick_ns = round(time_s * 1e9)
             answer = mavlink.MAVLink_timesync_message(tick_ns, tick_ns)
             intruder.sendto(pack(intruder_mav, answer), ("127.0.0.1", bridge.port))
-        return [roll_target(sid, 0.3) for sid in (1, 2)] if time_s < 2.0 - 1e-9 else []
+        selects = [set_mode(sid, GUIDED) for sid in (1, 2)] if time_s == 0.0 else []
+        return selects + ([roll_target(sid, 0.3) for sid in (1, 2)] if time_s < 2.0 - 1e-9 else [])
 
     client = ScriptedClient(bridge.port, script).start()
     try:
@@ -225,4 +227,4 @@ def test_only_the_peer_in_control_steers_until_every_vehicle_flies_on_its_own(tm
     t = truth.time_s
     for v in (0, 1):
         assert np.all(truth.flown_bank_rad[(t > 0.0) & (t < 2.95 - 1e-9), v] == wire_roll(0.3))
-        assert np.all(truth.flown_bank_rad[t > 3.2, v] == wire_roll(-0.3))
+        assert not np.any(truth.flown_bank_rad[:, v] == wire_roll(-0.3))

@@ -13,7 +13,8 @@ from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
 from sitl.bridge.truth import ARRAY_FIELDS, load_truth
-from sitl.guide.scripted import ScriptedClient, change_speed, fly_scripted, roll_target
+from sitl.guide.scripted import GUIDED as GUIDED_MODE
+from sitl.guide.scripted import ScriptedClient, change_speed, fly_scripted, roll_target, set_mode
 
 C172 = envelope_for("c172p")
 GUIDED = ("GUIDED", "GUIDED", "GUIDED")
@@ -24,8 +25,9 @@ def fleet():
 
 
 def chase(time_s, view):
-    """Commands that depend on the telemetry just received, as guidance's do."""
-    messages = []
+    """Commands that depend on the telemetry just received, as guidance's do; GUIDED is
+    selected first, since only the peer that selected it steers (sitl/bridge/control.py)."""
+    messages = [set_mode(system_id, GUIDED_MODE) for system_id in (1, 2, 3)] if time_s == 0.0 else []
     for system_id in (1, 2, 3):
         position = view.latest.get((system_id, "LOCAL_POSITION_NED"))
         east_m = position.y if position is not None else 0.0

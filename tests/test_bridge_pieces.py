@@ -47,36 +47,40 @@ B = ("127.0.0.1", 40002)
 # ---- control ownership -----------------------------------------------------------
 
 
-def test_asking_never_takes_control():
+def test_nobody_steers_an_aircraft_until_a_peer_selects_guided():
     control = ControlOwnership(lambda: False)
-    assert control.may_control(A) and control.may_control(B)
-    assert control.controller is None
-    assert not control.holds(A)
+    assert control.holder(1) is None
+    assert not control.holds(1, A) and not control.holds(1, B)
 
 
-def test_the_first_claim_keeps_control_from_the_others():
+def test_the_peer_that_last_selected_guided_steers_each_aircraft():
     control = ControlOwnership(lambda: False)
-    control.claim(A)
-    assert control.holds(A) and control.controller == A
-    assert control.may_control(A) and not control.may_control(B)
-    with pytest.raises(PermissionError):
-        control.claim(B)
-    assert control.controller == A
-    control.claim(A)  # claiming again keeps it
-    assert control.holds(A)
+    control.selected_guided(1, A)
+    assert control.holds(1, A) and not control.holds(1, B)
+    assert control.holder(2) is None  # per aircraft
+    control.selected_guided(1, B)  # an explicit selection hands it over
+    assert control.holds(1, B) and not control.holds(1, A)
+    control.released(1)  # taken out of GUIDED: nobody
+    assert control.holder(1) is None
+    control.restore(1, A)
+    assert control.holds(1, A)
+    control.restore(1, None)
+    assert control.holder(1) is None
 
 
-def test_control_is_free_only_while_every_vehicle_is_in_failsafe():
+def test_the_clock_is_the_first_answerer_s_until_every_vehicle_is_in_failsafe():
     all_in_failsafe = [False]
     control = ControlOwnership(lambda: all_in_failsafe[0])
-    control.claim(A)
+    assert control.may_clock(A) and control.may_clock(B) and control.clock is None
+    control.claim_clock(A)
+    assert control.clock == A and not control.may_clock(B)
+    with pytest.raises(PermissionError):
+        control.claim_clock(B)
     all_in_failsafe[0] = True
-    assert control.may_control(B)
-    assert control.controller == A  # asking changed nothing
-    control.claim(B)
-    assert control.holds(B) and not control.holds(A)
-    all_in_failsafe[0] = False
-    assert not control.may_control(A)
+    assert control.may_clock(B)
+    control.claim_clock(B)
+    assert control.clock == B
+    assert control.holder(1) is None  # the clock is not control
 
 
 # ---- clocks ----------------------------------------------------------------------
@@ -184,7 +188,7 @@ def test_ignored_keys_and_their_order():
     assert [r.value for r in Ignored] == [
         "wrong_target", "not_guided", "not_in_control", "non_finite", "no_attitude", "body_rates", "yaw_unused",
         "throttle_not_modelled", "groundspeed_not_modelled", "local_frame", "global_frame", "not_altitude",
-        "garbage", "unsupported",
+        "garbage", "unsupported", "unsigned", "bad_signature", "replayed",
     ]
     counters = BridgeCounters()
     counters.ignore(Ignored.GARBAGE)

@@ -6,14 +6,13 @@ message does; :mod:`sitl.bridge.attitude`, :mod:`sitl.bridge.targets`,
 :mod:`sitl.bridge.commands` and :mod:`sitl.bridge.housekeeping` do it. What is not acted on
 is counted by :class:`~sitl.bridge.outcome.Ignored` reason.
 
-Control (the bridge's rule, not ArduPlane's): the first peer whose SET_ATTITUDE_TARGET is
-flown, whose position target's altitude is taken, whose steering command
-(:data:`~sitl.bridge.commands.STEERING_COMMANDS`) is accepted, or whose lockstep answer
-comes, is in control; another peer's attitude and position targets are ignored as
-``not_in_control`` and its steering commands answered MAV_RESULT_TEMPORARILY_REJECTED,
-until every vehicle is in failsafe (:mod:`sitl.bridge.failsafe`). Mode
-changes, parameters and stream requests are taken from anyone, as ArduPlane takes them:
-a ground station may always take an aircraft out of GUIDED.
+Control (the bridge's rule, not ArduPlane's; :mod:`sitl.bridge.control`): each aircraft is
+steered by the peer that last selected GUIDED for it. In GUIDED, another peer's attitude
+and position targets are ignored as ``not_in_control`` and its steering commands
+(:data:`~sitl.bridge.commands.STEERING_COMMANDS`) answered MAV_RESULT_TEMPORARILY_REJECTED.
+Mode changes, parameters and stream requests are taken from any peer allowed to speak
+(with a signing key, only signed ones reach here: docs/security.md); a mode change out of
+GUIDED is the explicit hand-over, after which nobody steers until GUIDED is selected again.
 """
 
 from __future__ import annotations
@@ -42,10 +41,6 @@ class TickTime:
     time_s: float = 0.0
     tick_ns: int = 0
     stamp_us: int = 0
-
-
-#: What keeps a position target from being taken at all.
-_REFUSED = frozenset({Ignored.NOT_GUIDED, Ignored.LOCAL_FRAME, Ignored.GLOBAL_FRAME, Ignored.NON_FINITE})
 
 
 #: Sends messages from a system to one peer (packed, counted and logged by the caller).
@@ -132,12 +127,11 @@ class Inbound:
                 continue
             target = read_attitude_target(message)
             reason = Ignored.NON_FINITE if not target.finite else Ignored.NO_ATTITUDE if target.empty else None
-            if reason is None and not self._control.may_control(address):
+            if reason is None and not self._control.holds(system.system_id, address):
                 reason = Ignored.NOT_IN_CONTROL
             if reason is not None:
                 self._ignore(system, "SET_ATTITUDE_TARGET", [reason])
                 continue
-            self._control.claim(address)
             self.counters.attitude_targets_flown += 1
             ignored, limited = autopilot.force(self._tick.time_s, target)
             self.counters.roll_limited += limited
@@ -146,15 +140,13 @@ class Inbound:
     def _position_target(self, message: mavlink.MAVLink_message, address: Address) -> None:
         kind = message.get_type()
         for system in self._targets(message):
-            if not self._control.may_control(address):
+            if system.mode is Mode.GUIDED and not self._control.holds(system.system_id, address):
                 self._ignore(system, kind, [Ignored.NOT_IN_CONTROL])
                 continue
             if kind == "SET_POSITION_TARGET_LOCAL_NED":
                 ignored, text = local_target(system.autopilot, message)
             else:
                 ignored, text = global_target(system.autopilot, message, system.home_alt_m)
-            if not _REFUSED.intersection(ignored):  # its altitude was taken: it steers
-                self._control.claim(address)
             self._ignore(system, kind, ignored)
             if text is not None:
                 self._text(system, mavlink.MAV_SEVERITY_WARNING if ignored else mavlink.MAV_SEVERITY_INFO, text)
@@ -168,13 +160,13 @@ class Inbound:
             self.counters.commands_received += 1
             if command is None:
                 answer = commands.Answer(mavlink.MAV_RESULT_COMMAND_INT_ONLY)
-            elif command.command in commands.STEERING_COMMANDS and not self._control.may_control(address):
+            elif (command.command in commands.STEERING_COMMANDS and system.mode is Mode.GUIDED
+                  and not self._control.holds(system.system_id, address)):
                 answer = commands.Answer(mavlink.MAV_RESULT_TEMPORARILY_REJECTED, ignored=[Ignored.NOT_IN_CONTROL])
             else:
                 before = system.mode
                 answer = commands.handle(system, command)
-                if answer.result == mavlink.MAV_RESULT_ACCEPTED and command.command in commands.STEERING_COMMANDS:
-                    self._control.claim(address)
+                self._hand_over(system, address, answer, command.command == mavlink.MAV_CMD_DO_SET_MODE)
                 if answer.mode_changed:
                     self._mode_changed(system, before)
             self._answer(system, message, message.command, answer, address)
@@ -184,6 +176,7 @@ class Inbound:
             self.counters.commands_received += 1
             before = system.mode
             answer = commands.set_mode(system, message.base_mode, message.custom_mode)
+            self._hand_over(system, address, answer, True)
             if answer.mode_changed:
                 self._mode_changed(system, before)
             # handle_set_mode drops the result: no COMMAND_ACK (older ArduPilot sent one)
@@ -204,6 +197,16 @@ class Inbound:
         for severity, text in answer.texts:
             self._text(system, severity, text)
         self._ignore(system, "COMMAND", answer.ignored)
+
+    def _hand_over(self, system: HostedSystem, address: Address, answer: commands.Answer, mode_request: bool) -> None:
+        """Who steers ``system`` after ``address``'s accepted mode request (or a command that
+        changed the mode): GUIDED selected, the requester; any other mode, nobody."""
+        if answer.result != mavlink.MAV_RESULT_ACCEPTED or not (mode_request or answer.mode_changed):
+            return
+        if system.mode is Mode.GUIDED:
+            self._control.selected_guided(system.system_id, address)
+        else:
+            self._control.released(system.system_id)
 
     def _mode_changed(self, system: HostedSystem, before: Mode) -> None:
         """Count and tell a mode change; like ArduPlane, a HEARTBEAT goes out at once (next burst)."""

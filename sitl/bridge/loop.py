@@ -24,6 +24,13 @@ with a ``mission end`` STATUSTEXT, shows that final state to the observers, and 
 its records (:mod:`sitl.bridge.records`). A TIMESYNC request (tc1 = 0) from anyone else is
 answered from system 1's autopilot with tc1 = the simulation time in ns
 (``GCS_MAVLINK::handle_timesync``). docs/mavlink.md is the contract.
+
+With a signing key (docs/security.md) every packet sent is signed and every datagram
+received passes :class:`~sitl.wire.signing.Verifier` first: only signed, verified
+packets are acted on (TIMESYNC answers included); the rest are counted in ``ignored``.
+Signature timestamps: in lockstep the signing start (the wall clock when the bridge is
+made, unless given) plus simulation time; in real time the wall clock; strictly
+increasing either way.
 """
 
 from __future__ import annotations
@@ -45,6 +52,7 @@ from sitl.bridge.observers import Observers, TickObserver
 from sitl.bridge.outcome import BridgeCounters, BridgeResult, Ignored
 from sitl.bridge.records import RunRecords
 from sitl.bridge.reports import Reporter
+from sitl.bridge.sealing import Sealing
 from sitl.bridge.streams import resolve_rates_hz
 from sitl.bridge.system import HostedSystem, check_fleet, clamp_text
 from sitl.bridge.telemetry import statustext
@@ -89,10 +97,14 @@ class Bridge:
 
     The socket is bound here, so :attr:`port` is known before :meth:`run`. The bridge
     never closes the vehicles; it closes its observers at the end of the run.
+    signing_key: the 32-byte MAVLink signing key (None: nothing signed, nothing checked);
+    signing_start_unix_s: the wall-clock time of t = 0 in lockstep signature timestamps
+    (None: now).
     """
 
     def __init__(
-        self, vehicles: Sequence[Vehicle], config: BridgeConfig, observers: Sequence[TickObserver] = ()
+        self, vehicles: Sequence[Vehicle], config: BridgeConfig, observers: Sequence[TickObserver] = (),
+        signing_key: bytes | None = None, signing_start_unix_s: float | None = None,
     ) -> None:
         check_fleet(vehicles, config)
         self.config = config
@@ -117,6 +129,8 @@ class Bridge:
         self._closed = False
         self._link = UdpLink(config.bind_host, config.bind_port, config.outputs, peer_state=_new_parser)
         self._inbox = _Inbox(self._link, self._handle_datagram, self._stop)
+        self._sealing = None if signing_key is None else Sealing(
+            signing_key, self._clock.sends_timesync, self._tick, self._reporter, signing_start_unix_s)
         self._inbound = Inbound(
             self._systems, self.counters, self._control, self._reporter, self._reply, self._stream_reply, self._tick
         )
@@ -189,6 +203,8 @@ class Bridge:
         self._closed = True
         self.counters.datagrams_sent = self._link.datagrams_sent
         self.counters.send_errors = self._link.send_errors
+        if self._sealing is not None:
+            self._sealing.count(self.counters)
         self._link.close()
         if self._records is not None:
             self._records.close()
@@ -235,7 +251,7 @@ class Bridge:
             # Last of the burst: a client answers once it has the whole tick.
             tick_packet = _TIMESYNC.frame(self._lockstep, 0, self._tick.tick_ns)
             packets.append(self._record(self._systems[LOCKSTEP_SYSTEM_ID - 1], "TIMESYNC", tick_packet))
-        self._last_burst = batch_packets(packets)
+        self._last_burst = batch_packets(packets if self._sealing is None else self._sealing.sealed(packets))
         self._link.send(self._last_burst)
 
     def _packed(self, system: HostedSystem, message: mavlink.MAVLink_message) -> bytes:
@@ -261,7 +277,8 @@ class Bridge:
     def _flush_replies(self) -> None:
         """Send what answers the datagram just handled, a datagram or few per peer."""
         for address, packets in self._outbox.items():
-            self._link.send(batch_packets(packets), to=[address])
+            sealed = packets if self._sealing is None else self._sealing.sealed(packets)
+            self._link.send(batch_packets(sealed), to=[address])
         self._outbox.clear()
 
     def _waited(self, wait: Wait) -> None:
@@ -300,6 +317,10 @@ class Bridge:
     def _handle_datagram(self, data: bytes, peer: Peer) -> Heard:
         """Handle every message of one datagram; what it held for the clock."""
         self.counters.datagrams_received += 1
+        if self._sealing is not None:
+            data = self._sealing.verified(data, peer.address)
+            if not data:  # nothing signed and verified in it: nothing acted on
+                return Heard.NOTHING
         if peer.datagrams == 1:
             # A peer that just spoke missed this tick's burst (and its TIMESYNC): send it now,
             # so a client may start after the bridge, or join a run.
@@ -330,12 +351,13 @@ class Bridge:
 
     def _on_timesync(self, message: mavlink.MAVLink_message, address: Address) -> Heard:
         tick_ns = self._tick.tick_ns
-        if message.tc1 == tick_ns and message.ts1 == tick_ns and self._control.may_control(address):
-            self._control.claim(address)  # a lockstep answer takes control like a command
+        if message.tc1 == tick_ns and message.ts1 == tick_ns and self._control.may_clock(address):
+            self._control.claim_clock(address)  # the clock, not control: no aircraft is steered by it
             self.counters.lockstep_answers += 1
             return Heard.ANSWER
-        if message.tc1 != 0 and message.tc1 == message.ts1 and self._control.holds(address):
+        if message.tc1 != 0 and message.tc1 == message.ts1 and self._control.clock == address:
             return Heard.LATE_ANSWER  # the client is alive: wait for it again from the next tick
         if message.tc1 == 0:  # a time-sync request: answered as ArduPilot does, with our clock
             self._reply(self._systems[0], [mavlink.MAVLink_timesync_message(max(1, tick_ns), message.ts1)], address)
         return Heard.NOTHING
+

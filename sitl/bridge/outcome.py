@@ -15,6 +15,9 @@ Counter names (the keys of ``counters`` in bridge.json):
 - ``telemetry_sent`` (by type in ``telemetry_sent_by_type``), ``heartbeats_received``,
   ``datagrams_received``, ``datagrams_sent``, ``send_errors``, ``lockstep_answers``,
   ``lockstep_timeouts``, ``lockstep_unwaited``.
+- ``packets_signed``, ``packets_verified``: with a signing key, packets sent signed and
+  packets received whose signature and timestamp passed (docs/security.md); the others
+  are in ``ignored`` as ``unsigned``, ``bad_signature``, ``replayed`` or ``garbage``.
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ class Ignored(StrEnum):
     NOT_ALTITUDE = "not_altitude"  # position-target fields besides the altitude: ArduPlane reads only z
     GARBAGE = "garbage"  # bytes that are not MAVLink
     UNSUPPORTED = "unsupported"  # a message type the bridge does not handle
+    UNSIGNED = "unsigned"  # with a signing key: a packet without a signature (docs/security.md)
+    BAD_SIGNATURE = "bad_signature"  # with a signing key: a signature that does not match it
+    REPLAYED = "replayed"  # with a signing key: a timestamp not newer than its stream's last
 
 
 def _no_ignores() -> dict[str, int]:
@@ -89,6 +95,8 @@ class BridgeCounters:
     lockstep_answers: int = 0
     lockstep_timeouts: int = 0
     lockstep_unwaited: int = 0  # ticks not waited for, the client having gone silent
+    packets_signed: int = 0
+    packets_verified: int = 0
 
     def ignore(self, reason: Ignored) -> None:
         """Count one thing ignored for ``reason``."""

@@ -207,6 +207,7 @@ class GuidanceClient:
                 if got is not None:
                     tick = (got, index)
         self.result.datagrams_undecoded = sum(link.undecoded for link in self._links)
+        self.result.note_signing_drops(self._links)
         return tick
 
     def _route(self, link: int, m: Any) -> int | None:

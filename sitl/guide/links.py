@@ -11,6 +11,13 @@ UDP on loopback (a bridge, or a SITL on the same machine) takes the measured fas
 plain socket whose datagrams :func:`sitl.wire.framing.decode_datagram` decodes, falling
 back to pymavlink's parser only for what that cannot take. Everything else goes through
 pymavlink's own transports. Nothing binds beyond loopback unless the string says so.
+
+With a signing key (:func:`plan_connections` ``signing_key``; docs/security.md) every
+link signs everything it sends and lets through only signed, verified packets: an
+unsigned, badly signed or replayed LOCAL_POSITION_NED never reaches the guidance. What
+is dropped is counted per link by reason (``signing_dropped``). Signature timestamps
+are the wall clock, moved up to the newest verified one received (as the MAVLink
+signing specification asks), strictly increasing.
 """
 
 from __future__ import annotations
@@ -21,12 +28,13 @@ import re
 import select
 import socket
 from collections.abc import Container, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from sitl.wire.dialect import mavlink
 from sitl.wire.framing import decode_datagram
-from sitl.wire.udp import wait_readable
+from sitl.wire.signing import Signer, Verifier
+from sitl.wire.udp import batch_packets, wait_readable
 
 _NETWORK_SCHEMES = ("udpout", "udpin", "udp", "tcp", "tcpin")
 _LISTENING = ("udpin", "udp", "tcpin")
@@ -43,7 +51,8 @@ class LinkSpec:
     """One parsed connection string.
 
     scheme: ``udpout``, ``udpin``, ``udp``, ``tcp``, ``tcpin`` or ``serial``; host, port for
-    the network schemes; device, baud for a serial line.
+    the network schemes; device, baud for a serial line. signing_key: the 32-byte MAVLink
+    signing key the link signs and verifies with (None: neither).
     """
 
     scheme: str
@@ -51,6 +60,7 @@ class LinkSpec:
     port: int = 0
     device: str = ""
     baud: int = 0
+    signing_key: bytes | None = field(default=None, compare=False, repr=False)
 
     @property
     def url(self) -> str:
@@ -119,9 +129,10 @@ def split_named(text: str) -> tuple[str | None, str]:
     return (None, text) if match is None else (match.group(1), match.group(2))
 
 
-def plan_connections(texts: Sequence[str], names: Sequence[str]) -> ConnectPlan:
+def plan_connections(texts: Sequence[str], names: Sequence[str], signing_key: bytes | None = None) -> ConnectPlan:
     """Links for the flown aircraft ``names`` from ``--connect`` values: at most one plain
-    URL (every aircraft not named) and any number of ``NAME=URL``. ValueError on a mistake."""
+    URL (every aircraft not named) and any number of ``NAME=URL``, each signing with
+    ``signing_key`` if one is given. ValueError on a mistake."""
     default: LinkSpec | None = None
     named: dict[str, LinkSpec] = {}
     for text in texts:
@@ -144,6 +155,7 @@ def plan_connections(texts: Sequence[str], names: Sequence[str]) -> ConnectPlan:
     for name in names:
         spec = named.get(name, default)
         assert spec is not None  # checked above
+        spec = replace(spec, signing_key=signing_key)
         if spec not in links:
             links.append(spec)
         link_of[name] = links.index(spec)
@@ -155,6 +167,7 @@ class Link(Protocol):
 
     spec: LinkSpec
     undecoded: int  # datagrams the fast decoder handed to pymavlink's parser
+    signing_dropped: dict[str, int]  # packets the signature check dropped, by reason
 
     def fileno(self) -> int: ...
 
@@ -165,6 +178,37 @@ class Link(Protocol):
     def close(self) -> None: ...
 
 
+class LinkSigning:
+    """One link's signer and verifier with ``key`` (module docstring)."""
+
+    def __init__(self, key: bytes) -> None:
+        self.signer = Signer(key)
+        self.verifier = Verifier(key)
+
+    def outgoing(self, data: bytes) -> list[bytes]:
+        """The datagrams that carry ``data`` (whole MAVLink 2 frames) signed."""
+        return batch_packets(self.signer.sign_datagram(data))
+
+    def incoming(self, data: bytes) -> bytes:
+        """The signed, verified frames of datagram ``data``."""
+        kept = self.verifier.check(data)
+        self.signer.observe(self.verifier.latest)
+        return kept
+
+    def accepts(self, message: Any) -> bool:
+        """Whether a message pymavlink parsed is signed and verified (counted if not)."""
+        reason = self.verifier.check_packet(bytes(message.get_msgbuf()))
+        if reason is not None:
+            self.verifier.dropped[reason] += 1
+            return False
+        self.signer.observe(self.verifier.latest)
+        return True
+
+
+def _dropped(signing: LinkSigning | None) -> dict[str, int]:
+    return {} if signing is None else dict(signing.verifier.dropped)
+
+
 class FastUdpLink:
     """A plain UDP socket on loopback. ``udpout`` sends to its peer; ``udpin``/``udp`` bind
     and answer every address that has sent them a datagram (as pymavlink's udpin does)."""
@@ -172,6 +216,7 @@ class FastUdpLink:
     def __init__(self, spec: LinkSpec) -> None:
         self.spec = spec
         self.undecoded = 0
+        self._signing = None if spec.signing_key is None else LinkSigning(spec.signing_key)
         self._parser = mavlink.MAVLink(None)
         self._parser.robust_parsing = True
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -186,13 +231,19 @@ class FastUdpLink:
         self._socket.setblocking(False)
         self._peers: list[tuple[str, int]] = [] if spec.listens else [(host, spec.port)]
 
+    @property
+    def signing_dropped(self) -> dict[str, int]:
+        return _dropped(self._signing)
+
     def fileno(self) -> int:
         return self._socket.fileno()
 
     def send(self, data: bytes) -> None:
+        datagrams = [data] if self._signing is None else self._signing.outgoing(data)
         for peer in self._peers:
-            with contextlib.suppress(OSError):  # nobody listening yet, or a full buffer: dropped, as UDP would
-                self._socket.sendto(data, peer)
+            for datagram in datagrams:
+                with contextlib.suppress(OSError):  # nobody listening yet, or a full buffer: dropped, as UDP would
+                    self._socket.sendto(datagram, peer)
 
     def receive(self, wanted: Container[int] | None = None) -> list[Any]:
         """Every message that has arrived (none waits); frames of ids not in ``wanted`` may be skipped."""
@@ -202,6 +253,8 @@ class FastUdpLink:
                 data, address = self._socket.recvfrom(65535)
             except (BlockingIOError, ConnectionRefusedError):
                 return messages
+            if self._signing is not None and not (data := self._signing.incoming(data)):
+                continue  # nothing signed and verified: not even a peer to answer
             if self.spec.listens and address not in self._peers:
                 self._peers.append(address)
             decoded = decode_datagram(data, wanted)
@@ -227,6 +280,7 @@ class PymavlinkLink:
 
         self.spec = spec
         self.undecoded = 0
+        self._signing = None if spec.signing_key is None else LinkSigning(spec.signing_key)
         try:
             self._connection = mavutil.mavlink_connection(
                 spec.url, baud=spec.baud or 115200, source_system=source_system,
@@ -237,17 +291,29 @@ class PymavlinkLink:
         except Exception as err:  # pymavlink raises whatever its transport raised
             raise LinkError(f"{spec.shown}: cannot open: {err}") from None
 
+    @property
+    def signing_dropped(self) -> dict[str, int]:
+        return _dropped(self._signing)
+
     def fileno(self) -> int:
         return int(self._connection.fd)
 
     def send(self, data: bytes) -> None:
-        with contextlib.suppress(OSError):  # a link that dropped: pymavlink reconnects TCP on the next write
-            self._connection.write(data)
+        datagrams = [data] if self._signing is None else self._signing.outgoing(data)
+        for datagram in datagrams:
+            with contextlib.suppress(OSError):  # a link that dropped: pymavlink reconnects TCP on the next write
+                self._connection.write(datagram)
 
     def receive(self, wanted: Container[int] | None = None) -> list[Any]:
+        """Every message that has arrived; with a key, only the signed and verified ones
+        (pymavlink parses without the key, which checks nothing: the link checks)."""
         messages: list[Any] = []
         while (message := self._connection.recv_msg()) is not None:
-            if message.get_type() != "BAD_DATA":
+            if message.get_type() == "BAD_DATA":
+                if self._signing is not None:
+                    self._signing.verifier.dropped["garbage"] += 1
+                continue
+            if self._signing is None or self._signing.accepts(message):
                 messages.append(message)
         return messages
 

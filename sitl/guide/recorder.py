@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,7 +40,9 @@ class GuideResult:
     answers but ACCEPTED, plus the unanswered. released: aircraft someone else took out of
     the commanded mode ({"time_s", "mode"}). aircraft: per aircraft, the dialect and the
     parameters read. error: why the guidance stopped early, if it did. lost_contact: the
-    endpoint went silent before the end.
+    endpoint went silent before the end. signing_dropped: with a signing key, the packets
+    received that were dropped unverified, by reason (``unsigned``, ``bad_signature``,
+    ``replayed``, ``garbage``; docs/security.md).
     """
 
     ticks: int = 0
@@ -60,6 +62,15 @@ class GuideResult:
     commands: dict[str, dict[str, dict[str, int]]] = field(default_factory=dict)
     released: dict[str, dict[str, Any]] = field(default_factory=dict)
     aircraft: dict[str, dict[str, Any]] = field(default_factory=dict)
+    signing_dropped: dict[str, int] = field(default_factory=dict)
+
+    def note_signing_drops(self, links: Iterable[Any]) -> None:
+        """Set :attr:`signing_dropped` to the sum over ``links`` (each with a ``signing_dropped``)."""
+        total: dict[str, int] = {}
+        for link in links:
+            for reason, count in link.signing_dropped.items():
+                total[reason] = total.get(reason, 0) + count
+        self.signing_dropped = total
 
 
 class GuideRecorder:

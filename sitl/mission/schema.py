@@ -9,7 +9,9 @@ the keys each TOML table accepts.
                 [[wind.gusts]] start_s, duration_s, north_mps, east_mps, down_mps, ramp_s,
                 vehicles (names; default every flown vehicle)
     [home]      lat_deg, lon_deg, alt_m
-    [sitl]      bind ("127.0.0.1:14560"), outputs (["127.0.0.1:14550"]), failsafe_timeout_s
+    [sitl]      bind ("127.0.0.1:14560"), outputs (["127.0.0.1:14550"]), failsafe_timeout_s,
+                signing_key_file (a MAVLink signing key file, relative to the mission file;
+                docs/security.md)
     [leader]    name, virtual (bool); a virtual root's north_m, east_m, heading_deg, altitude_m and
                 frame ("ground" | "air": its segments flown over the ground or in the air mass);
                 [[leader.segments]] duration_s, airspeed_mps, turn_rate_rps | turn_rate_dps, ramp_s
@@ -51,7 +53,7 @@ GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps
 WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "independent_turbulence", "gusts"}
 GUST_KEYS = {"start_s", "duration_s", "north_mps", "east_mps", "down_mps", "ramp_s", "vehicles"}
 HOME_KEYS = {"lat_deg", "lon_deg", "alt_m"}
-SITL_KEYS = {"bind", "outputs", "failsafe_timeout_s"}
+SITL_KEYS = {"bind", "outputs", "failsafe_timeout_s", "signing_key_file"}
 LEADER_KEYS = {
     "name", "virtual", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m", "frame",
 }
@@ -103,12 +105,14 @@ class Rates:
 
 @dataclass(frozen=True)
 class SitlSettings:
-    """Where the bridge listens and sends, and its failsafe timeout, s."""
+    """Where the bridge listens and sends, and its failsafe timeout, s. signing_key_file:
+    the MAVLink signing key file as written (relative to the mission file), None for none."""
 
     bind_host: str = "127.0.0.1"
     bind_port: int = 14560
     outputs: tuple[tuple[str, int], ...] = ()
     failsafe_timeout_s: float = 1.0
+    signing_key_file: str | None = None
 
 
 @dataclass(frozen=True)

@@ -221,7 +221,7 @@ def read_home(r: Reader, data: dict) -> Home:
 
 
 def read_sitl(r: Reader, data: dict) -> SitlSettings:
-    """[sitl]: the bridge's bind endpoint, extra outputs and failsafe timeout."""
+    """[sitl]: the bridge's bind endpoint, extra outputs, failsafe timeout and signing key file."""
     s = r.section(data, "sitl", SITL_KEYS)
     default = SitlSettings()
     bind = (default.bind_host, default.bind_port)
@@ -237,7 +237,12 @@ def read_sitl(r: Reader, data: dict) -> SitlSettings:
             if endpoint:
                 outputs.append(endpoint)
     timeout_s = r.number(s, "failsafe_timeout_s", "sitl", default=default.failsafe_timeout_s, positive=True)
-    return SitlSettings(bind[0], bind[1], tuple(outputs), timeout_s)
+    key_file = None
+    if "signing_key_file" in s:
+        key_file = r.string(s, "signing_key_file", "sitl").strip() or None
+        if key_file is None and isinstance(s["signing_key_file"], str):
+            r.problem("sitl.signing_key_file", "expected the path of a signing key file, got an empty string")
+    return SitlSettings(bind[0], bind[1], tuple(outputs), timeout_s, key_file)
 
 
 def read_leader(r: Reader, data: dict) -> LeaderTable:

@@ -1,10 +1,16 @@
 """``formation run``: the bridge and the guidance as two processes talking MAVLink on
-loopback, then the summary. The bridge process logs the run to Rerun (docs/rerun.md)."""
+loopback, then the summary. The bridge process logs the run to Rerun (docs/rerun.md).
+
+Every run is signed (docs/security.md): with the key file given, the mission's
+``[sitl] signing_key_file``, or else a fresh random passphrase written to
+``RUN_FOLDER/signing.key`` (mode 0600), which a ground station may use to watch.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import shutil
 import statistics
 import subprocess
@@ -26,6 +32,8 @@ RRD_NAME = "run.rrd"
 #: A copy of the mission file, so a run folder can be plotted on its own.
 MISSION_COPY = "mission.toml"
 PROGRESS_NAME = "progress"
+#: The fresh signing key file of a run whose mission names none.
+KEY_NAME = "signing.key"
 
 _PORT_WAIT_S = 120.0  # trimming many JSBSim aircraft takes a while before the bridge binds
 
@@ -67,6 +75,25 @@ def _prepare_folder(mission: Mission, out_dir: Path) -> None:
     source = Path(mission.path)
     if source.is_file() and source.resolve() != (out_dir / MISSION_COPY).resolve():
         shutil.copyfile(source, out_dir / MISSION_COPY)
+
+
+def write_fresh_key(path: Path) -> Path:
+    """Write a fresh random passphrase (256 bits, hex) to ``path``, readable by its owner only."""
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(descriptor, "w") as file:
+        os.fchmod(file.fileno(), 0o600)  # an older file keeps its mode through O_CREAT
+        file.write(secrets.token_hex(32) + "\n")
+    return path
+
+
+def _signing_args(mission: Mission, out_dir: Path, key_file: Path | None) -> tuple[str, ...]:
+    """The ``--signing-key`` both processes get: the given file, none when the mission names
+    one (each reads it from the mission), else a fresh one in the run folder."""
+    if key_file is not None:
+        return ("--signing-key", str(key_file))
+    if mission.sitl.signing_key_file:
+        return ()
+    return ("--signing-key", str(write_fresh_key(out_dir / KEY_NAME)))
 
 
 def _last_line(path: Path) -> str:
@@ -116,6 +143,7 @@ def run_mission(
     rerun: RerunOutput | bool | None = True,
     progress: Callable[[float, float], None] | None = None,
     wind_source: str = "auto",
+    signing_key_file: Path | None = None,
 ) -> RunResult:
     """Fly ``mission`` with a bridge and a guidance process; write summary.json into ``out_dir``.
 
@@ -124,6 +152,7 @@ def run_mission(
     rerun: True (the default) records ``out_dir/run.rrd``; a :class:`RerunOutput` says
     where else to send the recording; False or None records nothing. progress: called
     with (sim_time_s, bridge_wall_s) while the run goes on (see :class:`ProgressBar`).
+    signing_key_file: the signing key both processes use (module docstring).
     """
     _prepare_folder(mission, out_dir)
     port_file, progress_file = out_dir / "bridge.port", out_dir / PROGRESS_NAME
@@ -131,6 +160,7 @@ def run_mission(
     rerun_args = output.sitl_args() if output is not None else ()
     progress_args = ("--progress-file", str(progress_file)) if progress is not None else ()
     mute_args = [a for m in mutes for a in ("--mute", m)]
+    signing_args = _signing_args(mission, out_dir, signing_key_file)
     env = {**os.environ, "PYTHONUNBUFFERED": os.environ.get("PYTHONUNBUFFERED", "1")}
     wall_start = time.perf_counter()
     processes: list[subprocess.Popen[bytes]] = []
@@ -140,14 +170,15 @@ def run_mission(
         try:
             bridge = subprocess.Popen(
                 _command("sitl", mission.path, "--out", str(out_dir), "--bind", f"127.0.0.1:{port}",
-                         "--port-file", str(port_file), *rerun_args, *progress_args, *extra_bridge_args),
+                         "--port-file", str(port_file), *rerun_args, *progress_args, *signing_args,
+                         *extra_bridge_args),
                 stdout=subprocess.DEVNULL, stderr=bridge_log, env=env,
             )
             processes.append(bridge)
             bound = _bound_port(bridge, port_file, out_dir / "bridge.log")
             guide = subprocess.Popen(
                 _command("guide", mission.path, "--connect", f"udpout:127.0.0.1:{bound}", "--out", str(out_dir),
-                         *mute_args, "--wind-source", wind_source),
+                         *mute_args, "--wind-source", wind_source, *signing_args),
                 stdout=subprocess.DEVNULL, stderr=guide_log, env=env,
             )
             processes.append(guide)

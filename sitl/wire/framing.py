@@ -4,10 +4,10 @@ pymavlink's ``message.pack(mav)`` builds a header object and strips trailing zer
 byte by byte in Python, and its parser walks a datagram one state-machine step per
 message; at a few thousand ticks per second those costs dominate. :class:`Framer`
 packs the hot telemetry streams, and :func:`decode_datagram` decodes a datagram made
-only of clean, unsigned MAVLink 2 frames of messages without strings (scalars and
-numeric arrays, such as SET_ATTITUDE_TARGET's quaternion). Anything else (strings,
-signing, MAVLink 1, garbage) is left to pymavlink; :class:`Framer` packs scalar
-messages only.
+only of clean MAVLink 2 frames of messages without strings (scalars and numeric
+arrays, such as SET_ATTITUDE_TARGET's quaternion), signed or not: it checks no signature
+(:mod:`sitl.wire.signing` does that first). Anything else (strings, MAVLink 1,
+garbage) is left to pymavlink; :class:`Framer` packs scalar messages only.
 """
 
 from __future__ import annotations
@@ -31,6 +31,13 @@ except ImportError:  # pragma: no cover - the slow pure-Python CRC of pymavlink
         return mavlink.x25crc(data).crc
 
 
+def checksum(data: bytes) -> int:
+    """The MAVLink CRC-16/MCRF4XX of ``data`` (header without magic, payload, CRC_EXTRA)."""
+    return _crc(data)
+
+
+#: Message id -> its CRC_EXTRA byte.
+CRC_EXTRA: dict[int, bytes] = {msg_id: bytes((cls.crc_extra,)) for msg_id, cls in mavlink.mavlink_map.items()}
 _HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sys, comp, msgid low 16, high 8
 _CHECKSUM = struct.Struct("<H")
 
@@ -99,11 +106,14 @@ _DECODERS: dict[int, _Decoder] = {
 }
 _HEADER_BYTES = _HEADER.size
 _MAGIC_V2 = 253
+_SIGNED = 0x01  # the incompat flag of a signed frame
+_SIGNATURE_BYTES = 13
 
 
 def decode_datagram(data: bytes, wanted: Container[int] | None = None) -> list[mavlink.MAVLink_message] | None:
-    """The messages of ``data`` if it is nothing but whole, valid, unsigned MAVLink 2
-    frames of messages without strings; None otherwise (let pymavlink's parser have it).
+    """The messages of ``data`` if it is nothing but whole, valid MAVLink 2 frames of
+    messages without strings (signed or not; no signature is checked here); None
+    otherwise (let pymavlink's parser have it).
 
     wanted: message ids to decode; frames of other ids are stepped over unchecked (a
     client that reads a few streams need not pay for the rest)."""
@@ -114,17 +124,17 @@ def decode_datagram(data: bytes, wanted: Container[int] | None = None) -> list[m
         if end - offset < _HEADER_BYTES + 2 or data[offset] != _MAGIC_V2:
             return None
         _, length, incompat, compat, seq, system, component, low, high = _HEADER.unpack_from(data, offset)
-        frame_end = offset + _HEADER_BYTES + length + 2
+        frame_end = offset + _HEADER_BYTES + length + 2 + (_SIGNATURE_BYTES if incompat == _SIGNED else 0)
         msg_id = low | (high << 16)
-        if wanted is not None and msg_id not in wanted and incompat == 0 and frame_end <= end:
+        if wanted is not None and msg_id not in wanted and incompat & ~_SIGNED == 0 and frame_end <= end:
             offset = frame_end
             continue
         decoder = _DECODERS.get(msg_id)
-        if incompat != 0 or frame_end > end or decoder is None:
+        if incompat & ~_SIGNED != 0 or frame_end > end or decoder is None:
             return None
         frame = data[offset:frame_end]
-        checksum = _CHECKSUM.unpack_from(frame, _HEADER_BYTES + length)[0]
-        if checksum != _crc(frame[1:_HEADER_BYTES + length] + decoder.crc_extra):
+        crc = _CHECKSUM.unpack_from(frame, _HEADER_BYTES + length)[0]
+        if crc != _crc(frame[1:_HEADER_BYTES + length] + decoder.crc_extra):
             return None
         payload = frame[_HEADER_BYTES:_HEADER_BYTES + length]
         size = decoder.struct.size
@@ -135,7 +145,10 @@ def decode_datagram(data: bytes, wanted: Container[int] | None = None) -> list[m
         message._header = mavlink.MAVLink_header(msg_id, incompat, compat, length, seq, system, component)
         message._msgbuf = bytearray(frame)
         message._payload = payload
-        message._crc = checksum
+        message._crc = crc
+        if incompat == _SIGNED:
+            message._signed = True
+            message._link_id = frame[-_SIGNATURE_BYTES]
         messages.append(message)
         offset = frame_end
     return messages
