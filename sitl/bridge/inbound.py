@@ -31,6 +31,7 @@ from sitl.bridge.system import HostedSystem
 from sitl.bridge.targets import global_target, local_target
 from sitl.bridge.telemetry import heartbeat_fields
 from sitl.wire.dialect import mavlink
+from sitl.wire.signing import unsigned
 from sitl.wire.udp import Address
 
 
@@ -95,7 +96,8 @@ class Inbound:
             self.counters.ignore(Ignored.UNSUPPORTED)
 
     def _targets(self, message: mavlink.MAVLink_message) -> list[HostedSystem]:
-        """The systems ``message`` is for (``wrong_target`` counted when none), its bytes in their tlogs."""
+        """The systems ``message`` is for (``wrong_target`` counted when none), its bytes
+        (unsigned) in their tlogs."""
         ids = addressed(message, len(self._systems))
         if ids is None:
             self.counters.ignore(Ignored.WRONG_TARGET)
@@ -103,7 +105,8 @@ class Inbound:
         systems = [self._systems[i - 1] for i in ids]
         for system in systems:
             if system.tlog is not None:
-                system.tlog.write(self._tick.stamp_us, bytes(message.get_msgbuf()))
+                # unsigned: the tlogs are the same with or without a key, and from run to run
+                system.tlog.write(self._tick.stamp_us, unsigned(bytes(message.get_msgbuf())))
         return systems
 
     def _ignore(self, system: HostedSystem, kind: str, reasons: Sequence[Ignored]) -> None:

@@ -107,6 +107,20 @@ def _frame_length(data: bytes | bytearray, offset: int) -> int | None:
     return None
 
 
+def unsigned(frame: bytes) -> bytes:
+    """One whole MAVLink frame without its signature (flag cleared, CRC recomputed): a signed
+    frame as it would have been sent unsigned; any other frame as it is."""
+    if len(frame) < _HEADER_V2 + 2 + SIGNATURE_BYTES or frame[0] != _MAGIC_V2 or not frame[2] & SIGNED_FLAG:
+        return frame
+    msg_id = frame[7] | (frame[8] << 8) | (frame[9] << 16)
+    extra = CRC_EXTRA.get(msg_id)
+    if extra is None:
+        return frame
+    body = bytearray(frame[:-SIGNATURE_BYTES - 2])
+    body[2] &= ~SIGNED_FLAG & 0xFF
+    return bytes(body) + checksum(bytes(body[1:]) + extra).to_bytes(2, "little")
+
+
 class Signer:
     """Signs packets with ``key`` on link ``link_id``; ``now`` gives the current timestamp
     (10 us units since 2015-01-01 UTC). Each packet's timestamp is ``now()``, or one more
