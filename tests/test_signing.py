@@ -4,7 +4,9 @@ a key, and a bridge with a key that flies only signed packets and whose telemetr
 ground station with the key verifies."""
 
 import hashlib
+import json
 import socket
+import stat
 
 import numpy as np
 import pytest
@@ -17,6 +19,8 @@ from sitl.bridge.modes import Mode
 from sitl.bridge.truth import load_truth
 from sitl.cli import main
 from sitl.guide.scripted import GUIDED, RTL, ScriptedClient, roll_target, set_mode
+from sitl.mission.load import MissionError, load_mission
+from sitl.runs.orchestrate import KEY_NAME, run_mission
 from sitl.wire.dialect import encoder, mavlink
 from sitl.wire.framing import decode_datagram, framer, pack
 from sitl.wire.signing import (
@@ -31,7 +35,7 @@ from sitl.wire.signing import (
     wall_stamp,
 )
 
-from helpers import short_mission
+from helpers import quick_mission, short_mission
 
 KEY = key_from_passphrase("test-passphrase-0123")
 OTHER_KEY = key_from_passphrase("another-passphrase-99")
@@ -224,8 +228,6 @@ def test_formation_sitl_names_a_bad_key_file(tmp_path, capsys):
 
 
 def test_an_empty_signing_key_file_in_the_mission_is_a_clear_error(tmp_path):
-    from sitl.mission.load import MissionError, load_mission
-
     mission = short_mission(tmp_path, "paper_example", 1.0)
     mission.write_text(mission.read_text() + '\n[sitl]\nsigning_key_file = ""\n')
     with pytest.raises(MissionError, match=r"sitl\.signing_key_file"):
@@ -322,3 +324,39 @@ def test_the_unsigned_path_is_byte_for_byte_the_framer_s():
     a = framer("ATTITUDE").frame(mav_a, 1, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0)
     b = pack(mav_b, mavlink.MAVLink_attitude_message(1, 0.1, 0.2, 0.3, 0.0, 0.0, 0.0))
     assert a == b and not a[2] & 0x01
+
+
+# ---- formation run ----------------------------------------------------------------------
+
+
+@pytest.mark.sitl
+def test_formation_run_signs_with_a_fresh_key_written_for_its_owner_only(tmp_path):
+    mission = load_mission(quick_mission(tmp_path, 20.0))
+    out = tmp_path / "run"
+    result = run_mission(mission, out, rerun=False)
+    assert result.report.ok and result.summary["checks"]
+    key_file = out / KEY_NAME
+    assert stat.S_IMODE(key_file.stat().st_mode) == 0o600
+    read_key_file(key_file)  # a passphrase a ground station can be given
+    counters = json.loads((out / "bridge.json").read_text())["counters"]
+    assert counters["packets_signed"] == counters["telemetry_sent"] > 0
+    assert counters["packets_verified"] > 0 and counters["attitude_targets_flown"] > 0
+    assert all(counters["ignored"][r] == 0 for r in ("unsigned", "bad_signature", "replayed", "garbage"))
+    guidance = json.loads((out / "guidance.json").read_text())
+    assert guidance["signing_dropped"] == {"unsigned": 0, "bad_signature": 0, "replayed": 0, "garbage": 0}
+    # a second run gets another key
+    first = key_file.read_text()
+    run_mission(mission, out, rerun=False)
+    assert key_file.read_text() != first
+
+
+@pytest.mark.sitl
+def test_formation_run_uses_the_mission_s_key_file(tmp_path):
+    path = quick_mission(tmp_path, 5.0)
+    (tmp_path / "fleet.key").write_text("fleet-passphrase-for-the-test\n")
+    path.write_text(path.read_text() + '\n[sitl]\nsigning_key_file = "fleet.key"\n')
+    out = tmp_path / "run"
+    run_mission(load_mission(path), out, rerun=False)
+    assert not (out / KEY_NAME).exists()
+    counters = json.loads((out / "bridge.json").read_text())["counters"]
+    assert counters["packets_verified"] > 0 and counters["ignored"]["unsigned"] == 0
