@@ -18,6 +18,7 @@ import json
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 from aircraft.envelope import envelope_for
@@ -55,12 +56,12 @@ def packet_costs(repeats: int) -> dict[str, float]:
     costs: dict[str, float] = {}
     for name, message in messages.items():
         packet = pack(mav, message)
-        costs[f"pack_{name}_us"] = _per_call_us(lambda m=message: pack(mav, m), repeats)
-        costs[f"sign_{name}_us"] = _per_call_us(lambda p=packet: signer.sign(p), repeats)
+        costs[f"pack_{name}_us"] = _per_call_us(partial(pack, mav, message), repeats)
+        costs[f"sign_{name}_us"] = _per_call_us(partial(signer.sign, packet), repeats)
         stream = [signer.sign(packet) for _ in range(BATCH * repeats)]
         verifier = Verifier(KEY)
         frames = iter(stream)  # each checked once: a repeated one would be a replay
-        costs[f"verify_{name}_us"] = _per_call_us(lambda f=frames, v=verifier: v.check_packet(next(f)), repeats)
+        costs[f"verify_{name}_us"] = _per_call_us(lambda: verifier.check_packet(next(frames)), repeats)  # noqa: B023
         assert verifier.accepted == BATCH * repeats
     signing_mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     signing_mav.signing.secret_key = KEY

@@ -52,10 +52,18 @@ def _signing_key(args: argparse.Namespace, mission, command: str) -> bytes | Non
         raise SystemExit(2) from None
 
 
-def _add_signing_flag(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--signing-key", metavar="FILE",
-                        help="MAVLink 2 signing key file: a one-line passphrase, as MAVProxy's `signing setup` "
-                        "takes it (default: the mission's [sitl] signing_key_file; docs/security.md)")
+def _add_signing_flags(parsers: dict[str, argparse.ArgumentParser]) -> None:
+    """``--signing-key`` on each of ``parsers`` (by command name; docs/security.md), and
+    ``--insecure`` on ``sitl``'s."""
+    for command, parser in parsers.items():
+        default = "the mission's [sitl] signing_key_file"
+        if command == "run":
+            default += ", else a fresh key written to RUN_FOLDER/signing.key; both processes use it"
+        parser.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file: a one-line "
+                            f"passphrase, as MAVProxy's `signing key` takes it (default: {default}; docs/security.md)")
+        if command == "sitl":
+            parser.add_argument("--insecure", action="store_true",
+                                help="bind or send beyond loopback without a signing key (anyone there may steer)")
 
 
 def _rerun_url(text: str) -> str:
@@ -293,9 +301,6 @@ def build_parser() -> argparse.ArgumentParser:
     sitl.add_argument("--speedup", type=float, help="real-time speed-up factor")
     sitl.add_argument("--out", help="folder for tlogs, truth.npz and bridge.json")
     _add_rerun_flags(sitl, "write a Rerun recording of the run to PATH (.rrd)")
-    _add_signing_flag(sitl)
-    sitl.add_argument("--insecure", action="store_true",
-                      help="bind or send beyond loopback without a signing key (anyone there may steer)")
     sitl.add_argument("--port-file", help=argparse.SUPPRESS)
     sitl.add_argument("--progress-file", help=argparse.SUPPRESS)
     sitl.set_defaults(handler=_sitl)
@@ -310,7 +315,6 @@ def build_parser() -> argparse.ArgumentParser:
     guide.add_argument("--mute", action="append", default=[], metavar="NAME@START-END",
                        help="send nothing to NAME between START and END s of mission time (link-loss drill)")
     _add_wind_source_flag(guide)
-    _add_signing_flag(guide)
     guide.set_defaults(handler=_guide)
 
     run = sub.add_parser("run", help="fly a mission: bridge + guidance over MAVLink, tlogs and summary.json")
@@ -322,15 +326,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_wind_source_flag(run)
     _add_rerun_flags(run, "where to write the Rerun recording (default RUN_FOLDER/run.rrd)")
     run.add_argument("--no-rerun", action="store_true", help="record nothing for Rerun")
-    run.add_argument("--signing-key", metavar="FILE",
-                     help="MAVLink 2 signing key file for both processes (default: the mission's [sitl] "
-                     "signing_key_file, else a fresh key written to RUN_FOLDER/signing.key; docs/security.md)")
     run.set_defaults(handler=_run)
 
     plot = sub.add_parser("plot", help="write PNG figures of a run folder (needs the 'plot' extra: matplotlib)")
     plot.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by formation run")
     plot.add_argument("--out", help="folder for the PNG files (default RUN_DIR/figures)")
     plot.set_defaults(handler=_plot)
+    _add_signing_flags({"sitl": sitl, "guide": guide, "run": run})
     return parser
 
 

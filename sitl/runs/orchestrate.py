@@ -86,7 +86,7 @@ def write_fresh_key(path: Path) -> Path:
     return path
 
 
-def _signing_args(mission: Mission, out_dir: Path, key_file: Path | None) -> tuple[str, ...]:
+def _key_args(mission: Mission, out_dir: Path, key_file: Path | None) -> tuple[str, ...]:
     """The ``--signing-key`` both processes get: the given file, none when the mission names
     one (each reads it from the mission), else a fresh one in the run folder."""
     if key_file is not None:
@@ -148,19 +148,17 @@ def run_mission(
     """Fly ``mission`` with a bridge and a guidance process; write summary.json into ``out_dir``.
 
     wind_source: where the guidance takes each aircraft's wind from (``formation guide
-    --wind-source``: auto, message, estimate or none).
+    --wind-source``: auto, message, estimate or none); signing_key_file: the key both use.
     rerun: True (the default) records ``out_dir/run.rrd``; a :class:`RerunOutput` says
     where else to send the recording; False or None records nothing. progress: called
     with (sim_time_s, bridge_wall_s) while the run goes on (see :class:`ProgressBar`).
-    signing_key_file: the signing key both processes use (module docstring).
     """
     _prepare_folder(mission, out_dir)
     port_file, progress_file = out_dir / "bridge.port", out_dir / PROGRESS_NAME
     output = rerun_output(out_dir, rerun)
     rerun_args = output.sitl_args() if output is not None else ()
     progress_args = ("--progress-file", str(progress_file)) if progress is not None else ()
-    mute_args = [a for m in mutes for a in ("--mute", m)]
-    signing_args = _signing_args(mission, out_dir, signing_key_file)
+    mute_args, signing_args = [a for m in mutes for a in ("--mute", m)], _key_args(mission, out_dir, signing_key_file)
     env = {**os.environ, "PYTHONUNBUFFERED": os.environ.get("PYTHONUNBUFFERED", "1")}
     wall_start = time.perf_counter()
     processes: list[subprocess.Popen[bytes]] = []

@@ -181,12 +181,12 @@ class Verifier:
     dropped: packets dropped so far, by :class:`Dropped` reason; accepted: those let through.
     """
 
-    key: bytes
+    key: bytes = field(repr=False)
     now: Callable[[], int] = wall_stamp
     dropped: dict[str, int] = field(default_factory=lambda: dict.fromkeys(Dropped, 0))
     accepted: int = 0
     latest: int = 0  # the newest accepted timestamp
-    _streams: dict[tuple[int, int, int], int] = field(default_factory=dict)
+    _streams: dict[tuple[int, int, int], int] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if len(self.key) != 32:
