@@ -300,7 +300,7 @@ def test_a_bridge_with_a_key_flies_only_signed_packets(tmp_path):
 
 
 @pytest.mark.sitl
-def test_a_bridge_with_a_key_ignores_an_unsigned_client_entirely(tmp_path):
+def test_a_bridge_with_a_key_ignores_an_unsigned_client_and_sends_it_nothing(tmp_path):
     vehicles = [Unicycle("u0", airspeed_mps=40.0, physics_dt_s=0.05, envelope=C172)]
     config = BridgeConfig(duration_s=0.5, bind_port=0, lockstep_timeout_s=0.05, startup_timeout_s=0.2,
                           out_dir=tmp_path)
@@ -309,12 +309,13 @@ def test_a_bridge_with_a_key_ignores_an_unsigned_client_entirely(tmp_path):
     def script(time_s, view):
         return [set_mode(1, GUIDED), roll_target(1, 0.3)]
 
-    client = ScriptedClient(bridge.port, script).start()
+    client = ScriptedClient(bridge.port, script, idle_timeout_s=1.0).start()
     try:
         result = bridge.run()
     finally:
         bridge.close()
     client.join()
+    assert client.messages == []  # a peer that never sent a verified packet is sent nothing
     assert result.counters.lockstep_answers == 0 and result.counters.mode_changes == 0
     assert result.counters.attitude_targets_flown == 0 and result.counters.ignored["unsigned"] > 0
     assert result.counters.packets_verified == 0

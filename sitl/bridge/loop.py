@@ -319,7 +319,9 @@ class Bridge:
         self.counters.datagrams_received += 1
         if self._sealing is not None:
             data = self._sealing.verified(data, peer.address)
-            if not data:  # nothing signed and verified in it: nothing acted on
+            if not data:  # nothing signed and verified in it: nothing acted on, and no telemetry for a stranger
+                if peer.datagrams == 1:
+                    self._link.forget(peer.address)
                 return Heard.NOTHING
         if peer.datagrams == 1:
             # A peer that just spoke missed this tick's burst (and its TIMESYNC): send it now,

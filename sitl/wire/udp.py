@@ -135,6 +135,10 @@ class UdpLink:
             peer.datagrams += 1
             return data, peer
 
+    def forget(self, address: Address) -> None:
+        """Stop sending to peer ``address`` until it speaks again (a peer not to be answered)."""
+        self._peers.pop(address, None)
+
     def destinations(self) -> list[Address]:
         """Outputs and live peers, each once; forgets peers silent for too long."""
         now_s = time.monotonic()
