@@ -26,11 +26,8 @@ answered from system 1's autopilot with tc1 = the simulation time in ns
 (``GCS_MAVLINK::handle_timesync``). docs/mavlink.md is the contract.
 
 With a signing key (docs/security.md) every packet sent is signed and every datagram
-received passes :class:`~sitl.wire.signing.Verifier` first: only signed, verified
+received passes :class:`~sitl.bridge.sealing.Sealing` first: only signed, verified
 packets are acted on (TIMESYNC answers included); the rest are counted in ``ignored``.
-Signature timestamps: in lockstep the signing start (the wall clock when the bridge is
-made, unless given) plus simulation time; in real time the wall clock; strictly
-increasing either way.
 """
 
 from __future__ import annotations
@@ -97,14 +94,12 @@ class Bridge:
 
     The socket is bound here, so :attr:`port` is known before :meth:`run`. The bridge
     never closes the vehicles; it closes its observers at the end of the run.
-    signing_key: the 32-byte MAVLink signing key (None: nothing signed, nothing checked);
-    signing_start_unix_s: the wall-clock time of t = 0 in lockstep signature timestamps
-    (None: now).
+    signing_key: the 32-byte MAVLink signing key (None: nothing signed, nothing checked).
     """
 
     def __init__(
         self, vehicles: Sequence[Vehicle], config: BridgeConfig, observers: Sequence[TickObserver] = (),
-        signing_key: bytes | None = None, signing_start_unix_s: float | None = None,
+        signing_key: bytes | None = None,
     ) -> None:
         check_fleet(vehicles, config)
         self.config = config
@@ -129,8 +124,7 @@ class Bridge:
         self._closed = False
         self._link = UdpLink(config.bind_host, config.bind_port, config.outputs, peer_state=_new_parser)
         self._inbox = _Inbox(self._link, self._handle_datagram, self._stop)
-        self._sealing = None if signing_key is None else Sealing(
-            signing_key, self._clock.sends_timesync, self._tick, self._reporter, signing_start_unix_s)
+        self._sealing = None if signing_key is None else Sealing(signing_key, self._tick, self._reporter)
         self._inbound = Inbound(
             self._systems, self.counters, self._control, self._reporter, self._reply, self._stream_reply, self._tick
         )

@@ -1,11 +1,13 @@
 """The bridge's MAVLink signing (docs/security.md): every packet it sends signed, every
 datagram it receives verified before anything in it is acted on.
 
-Signature timestamps: in lockstep, the signing start plus simulation time, so the
-signatures follow the run's own clock; in real time, the wall clock. Strictly increasing
-either way (:class:`~sitl.wire.signing.Signer`). The signing start is the wall clock when
-the bridge is made unless given: a ground station checks a new stream's first timestamp
-against its own wall clock (a minute's leeway), which a fixed start long past would fail.
+Signature timestamps are the wall clock, strictly increasing
+(:class:`~sitl.wire.signing.Signer`), in lockstep too: a lockstep run goes faster or
+slower than real time, and receivers judge a new stream's first timestamp against their
+own wall clock. Timestamps that followed simulation time would run ahead in a fast run
+(an earlier run's capture, same key, would pass as a fresh stream and lock the real
+sender out) or fall behind in a slow one (a ground station joining late would refuse
+the bridge). Nothing flown or recorded depends on them: the tlogs hold packets unsigned.
 """
 
 from __future__ import annotations
@@ -13,28 +15,19 @@ from __future__ import annotations
 from sitl.bridge.inbound import TickTime
 from sitl.bridge.outcome import BridgeCounters
 from sitl.bridge.reports import Reporter
-from sitl.wire.signing import STAMPS_PER_S, Signer, Verifier, stamp_of_unix_s, wall_stamp
+from sitl.wire.signing import Signer, Verifier
 from sitl.wire.udp import Address
 
 
 class Sealing:
-    """Signs and verifies with ``key``; ``lockstep`` picks the timestamps (module
-    docstring); ``tick`` is the tick being served; drops are reported to ``reporter``."""
+    """Signs and verifies with ``key``; ``tick`` is the tick being served (for the events);
+    drops are reported to ``reporter``."""
 
-    def __init__(self, key: bytes, lockstep: bool, tick: TickTime, reporter: Reporter,
-                 start_unix_s: float | None = None) -> None:
-        self._lockstep = lockstep
+    def __init__(self, key: bytes, tick: TickTime, reporter: Reporter) -> None:
         self._tick = tick
         self._reporter = reporter
-        self._start = wall_stamp() if start_unix_s is None else stamp_of_unix_s(start_unix_s)
-        self.signer = Signer(key, self.stamp)
-        self.verifier = Verifier(key, self.stamp)
-
-    def stamp(self) -> int:
-        """Now, as a signature timestamp (10 us units since 2015-01-01 UTC)."""
-        if self._lockstep:
-            return self._start + int(round(self._tick.time_s * STAMPS_PER_S))
-        return wall_stamp()
+        self.signer = Signer(key)
+        self.verifier = Verifier(key)
 
     def sealed(self, packets: list[bytes]) -> list[bytes]:
         """``packets`` (unsigned MAVLink 2 frames), each signed."""

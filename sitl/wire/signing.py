@@ -91,11 +91,6 @@ def wall_stamp() -> int:
     return int((time.time() - MAVLINK_EPOCH_UNIX_S) * STAMPS_PER_S)
 
 
-def stamp_of_unix_s(unix_s: float) -> int:
-    """Unix time ``unix_s`` as a signature timestamp."""
-    return int(round((unix_s - MAVLINK_EPOCH_UNIX_S) * STAMPS_PER_S))
-
-
 def _frame_length(data: bytes | bytearray, offset: int) -> int | None:
     """Bytes of the MAVLink frame starting at ``offset`` (signature included), None if no magic there."""
     magic = data[offset]
