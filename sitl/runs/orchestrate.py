@@ -105,13 +105,14 @@ def _last_line(path: Path) -> str:
 def _bound_port(bridge: subprocess.Popen[bytes], port_file: Path, log_path: Path) -> int:
     """The port the bridge bound, once it has written it; RunError if it dies or takes too long."""
     deadline = time.monotonic() + _PORT_WAIT_S
-    while not port_file.exists():
+    while not (text := port_file.read_text() if port_file.exists() else "").endswith("\n"):
+        # not there yet, or caught between its creation and its write (the line ends in a newline)
         if bridge.poll() is not None:
             raise RunError(f"the bridge exited with code {bridge.returncode} before binding; see {log_path}")
         if time.monotonic() > deadline:
             raise RunError(f"the bridge did not bind within {_PORT_WAIT_S:.0f} s")
         time.sleep(0.02)
-    return int(port_file.read_text().strip())
+    return int(text)
 
 
 def _wait_for_both(
