@@ -34,6 +34,38 @@ def _connect_url(text: str) -> str:
     return text
 
 
+def _signing_key(args: argparse.Namespace, mission, command: str) -> bytes | None:
+    """The key ``--signing-key`` or the mission's ``[sitl] signing_key_file`` (relative to
+    the mission file) names, None for neither; SystemExit(2) with the file named if bad."""
+    from sitl.wire.signing import KeyFileError, read_key_file
+
+    if args.signing_key:
+        path, named = Path(args.signing_key), "--signing-key"
+    elif mission.sitl.signing_key_file:
+        path, named = Path(mission.path).parent / mission.sitl.signing_key_file, "[sitl] signing_key_file"
+    else:
+        return None
+    try:
+        return read_key_file(path)
+    except KeyFileError as err:
+        print(f"formation {command}: {named}: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def _add_signing_flags(parsers: dict[str, argparse.ArgumentParser]) -> None:
+    """``--signing-key`` on each of ``parsers`` (by command name; docs/security.md), and
+    ``--insecure`` on ``sitl``'s."""
+    for command, parser in parsers.items():
+        default = "the mission's [sitl] signing_key_file"
+        if command == "run":
+            default += ", else a fresh key written to RUN_FOLDER/signing.key; both processes use it"
+        parser.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file: a one-line "
+                            f"passphrase, as MAVProxy's `signing key` takes it (default: {default}; docs/security.md)")
+        if command == "sitl":
+            parser.add_argument("--insecure", action="store_true",
+                                help="bind or send beyond loopback without a signing key (anyone there may steer)")
+
+
 def _rerun_url(text: str) -> str:
     from sitl.viewer.output import check_connect_url
 
@@ -153,6 +185,12 @@ def _sitl(args: argparse.Namespace) -> int:
     if args.progress_file:
         observers.append(ProgressFile(Path(args.progress_file)))
     host, port = args.bind or (mission.sitl.bind_host, mission.sitl.bind_port)
+    key = _signing_key(args, mission, "sitl")
+    from sitl.wire.signing import check_exposure
+
+    if (refusal := check_exposure(host, args.output or mission.sitl.outputs, key is not None, args.insecure)):
+        print(f"formation sitl: refusing to run: {refusal}", file=sys.stderr)
+        return 2
     config = BridgeConfig(
         duration_s=mission.duration_s,
         guidance_hz=mission.rates.guidance_hz,
@@ -173,10 +211,12 @@ def _sitl(args: argparse.Namespace) -> int:
     )
     vehicles = build_vehicles(mission)
     try:
-        bridge = Bridge(vehicles, config, observers)
+        bridge = Bridge(vehicles, config, observers, signing_key=key)
         if args.port_file:
             Path(args.port_file).write_text(f"{bridge.port}\n")
-        print(f"bridge: {len(vehicles)} vehicles on udp {host}:{bridge.port} ({config.clock})", file=sys.stderr)
+        signed = ", signed" if key is not None else ""
+        print(f"bridge: {len(vehicles)} vehicles on udp {host}:{bridge.port} ({config.clock}{signed})",
+              file=sys.stderr)
         result = bridge.run()
     finally:
         for v in vehicles:
@@ -193,7 +233,8 @@ def _guide(args: argparse.Namespace) -> int:
 
     mission = _load(args.mission)
     try:
-        plan = plan_connections(args.connect, [v.name for v in mission.vehicles])
+        key = _signing_key(args, mission, "guide")
+        plan = plan_connections(args.connect, [v.name for v in mission.vehicles], key)
     except ValueError as err:
         print(f"formation guide: {err}", file=sys.stderr)
         return 2
@@ -234,12 +275,14 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"formation run: {err}", file=sys.stderr)
         return 2
+    _signing_key(args, mission, "run")  # a bad key file is told before anything starts
     rerun = None if args.no_rerun else _rerun_output(args, "run", out_dir / RRD_NAME)
     bar = ProgressBar(mission.duration_s)
     try:
         result = run_mission(mission, out_dir, port=args.port, mutes=tuple(args.mute), link=args.link,
                              faults=tuple(args.fault), rerun=rerun,
-                             progress=bar if bar.enabled else None, wind_source=args.wind_source)
+                             progress=bar if bar.enabled else None, wind_source=args.wind_source,
+                             signing_key_file=Path(args.signing_key) if args.signing_key else None)
     except RunError as err:
         bar.close()
         print(f"formation run: {err}", file=sys.stderr)
@@ -321,6 +364,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by formation run")
     plot.add_argument("--out", help="folder for the PNG files (default RUN_DIR/figures)")
     plot.set_defaults(handler=_plot)
+    _add_signing_flags({"sitl": sitl, "guide": guide, "run": run})
     return parser
 
 

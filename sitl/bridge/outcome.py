@@ -22,6 +22,9 @@ Counter names (the keys of ``counters`` in bridge.json):
   ``.downlink``) the same per vehicle. Empty and zero while no link model or fault is
   set (nothing passes through a radio then). ``link_in_flight_at_end``: packets per
   direction still held when the run ended, never delivered.
+- ``packets_signed``, ``packets_verified``: with a signing key, packets sent signed and
+  packets received whose signature and timestamp passed (docs/security.md); the others
+  are in ``ignored`` as ``unsigned``, ``bad_signature``, ``replayed`` or ``garbage``.
 """
 
 from __future__ import annotations
@@ -53,6 +56,9 @@ class Ignored(StrEnum):
     NOT_ALTITUDE = "not_altitude"  # position-target fields besides the altitude: ArduPlane reads only z
     GARBAGE = "garbage"  # bytes that are not MAVLink
     UNSUPPORTED = "unsupported"  # a message type the bridge does not handle
+    UNSIGNED = "unsigned"  # with a signing key: a packet without a signature (docs/security.md)
+    BAD_SIGNATURE = "bad_signature"  # with a signing key: a signature that does not match it
+    REPLAYED = "replayed"  # with a signing key: a timestamp not newer than its stream's last
 
 
 def _no_ignores() -> dict[str, int]:
@@ -99,6 +105,8 @@ class BridgeCounters:
     lockstep_unwaited: int = 0  # ticks not waited for, the client having gone silent
     link: LinkCounts = field(default_factory=LinkCounts)
     link_in_flight_at_end: dict[str, int] = field(default_factory=lambda: {"uplink": 0, "downlink": 0})
+    packets_signed: int = 0
+    packets_verified: int = 0
 
     def ignore(self, reason: Ignored) -> None:
         """Count one thing ignored for ``reason``."""

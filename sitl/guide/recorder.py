@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence, Set
+from collections.abc import Iterable, Mapping, Sequence, Set
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -57,6 +57,9 @@ class GuideResult:
     succession ({"time_s", "vehicle", "kind", "from_parent", "to_parent", "why"},
     :class:`guidance.reparent.Event`); final_parents: each vehicle's effective parent at the
     end (None: the acting root, or lost; ``(profile)``: the root's continued profile).
+    endpoint went silent before the end. signing_dropped: with a signing key, the packets
+    received that were dropped unverified, by reason (``unsigned``, ``bad_signature``,
+    ``replayed``, ``garbage``; docs/security.md).
     """
 
     ticks: int = 0
@@ -82,6 +85,15 @@ class GuideResult:
     link_delay_s: dict[str, float] = field(default_factory=dict)
     events: list[dict[str, Any]] = field(default_factory=list)
     final_parents: dict[str, str | None] = field(default_factory=dict)
+    signing_dropped: dict[str, int] = field(default_factory=dict)
+
+    def note_signing_drops(self, links: Iterable[Any]) -> None:
+        """Set :attr:`signing_dropped` to the sum over ``links`` (each with a ``signing_dropped``)."""
+        total: dict[str, int] = {}
+        for link in links:
+            for reason, count in link.signing_dropped.items():
+                total[reason] = total.get(reason, 0) + count
+        self.signing_dropped = total
 
 
 class GuideRecorder:

@@ -11,7 +11,9 @@ the keys each TOML table accepts.
                 [[wind.gusts]] start_s, duration_s, north_mps, east_mps, down_mps, ramp_s,
                 vehicles (names; default every flown vehicle)
     [home]      lat_deg, lon_deg, alt_m
-    [sitl]      bind ("127.0.0.1:14560"), outputs (["127.0.0.1:14550"]), failsafe_timeout_s
+    [sitl]      bind ("127.0.0.1:14560"), outputs (["127.0.0.1:14550"]), failsafe_timeout_s,
+                signing_key_file (a MAVLink signing key file, relative to the mission file;
+                docs/security.md)
     [leader]    name, virtual (bool), successor (a flown root's follower that takes its place when it
                 is lost; default its first child, docs/leader-loss.md); a virtual root's north_m,
                 east_m, heading_deg, altitude_m and
@@ -70,6 +72,7 @@ LINK_DIRECTION_KEYS = {"loss", "latency_s", "jitter_s"}
 LINK_VEHICLE_KEYS = LINK_DIRECTION_KEYS | {"uplink", "downlink"}
 LINK_KEYS = LINK_VEHICLE_KEYS | {"seed", "vehicles"}
 FAULT_KEYS = {"vehicle", "kind", "start_s", "end_s", "mode"}
+SITL_KEYS = {"bind", "outputs", "failsafe_timeout_s", "signing_key_file"}
 LEADER_KEYS = {
     "name", "virtual", "successor", "segments", "north_m", "east_m", "heading_deg", "heading_rad", "altitude_m",
     "frame",
@@ -122,12 +125,14 @@ class Rates:
 
 @dataclass(frozen=True)
 class SitlSettings:
-    """Where the bridge listens and sends, and its failsafe timeout, s."""
+    """Where the bridge listens and sends, and its failsafe timeout, s. signing_key_file:
+    the MAVLink signing key file as written (relative to the mission file), None for none."""
 
     bind_host: str = "127.0.0.1"
     bind_port: int = 14560
     outputs: tuple[tuple[str, int], ...] = ()
     failsafe_timeout_s: float = 1.0
+    signing_key_file: str | None = None
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,16 @@
 """``formation run``: the bridge and the guidance as two processes talking MAVLink on
-loopback, then the summary. The bridge process logs the run to Rerun (docs/rerun.md)."""
+loopback, then the summary. The bridge process logs the run to Rerun (docs/rerun.md).
+
+Every run is signed (docs/security.md): with the key file given, the mission's
+``[sitl] signing_key_file``, or else a fresh random passphrase written to
+``RUN_FOLDER/signing.key`` (mode 0600), which a ground station may use to watch.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import shutil
 import statistics
 import subprocess
@@ -26,6 +32,8 @@ RRD_NAME = "run.rrd"
 #: A copy of the mission file, so a run folder can be plotted on its own.
 MISSION_COPY = "mission.toml"
 PROGRESS_NAME = "progress"
+#: The fresh signing key file of a run whose mission names none.
+KEY_NAME = "signing.key"
 
 _PORT_WAIT_S = 120.0  # trimming many JSBSim aircraft takes a while before the bridge binds
 
@@ -69,6 +77,25 @@ def _prepare_folder(mission: Mission, out_dir: Path) -> None:
         shutil.copyfile(source, out_dir / MISSION_COPY)
 
 
+def write_fresh_key(path: Path) -> Path:
+    """Write a fresh random passphrase (256 bits, hex) to ``path``, readable by its owner only."""
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(descriptor, "w") as file:
+        os.fchmod(file.fileno(), 0o600)  # an older file keeps its mode through O_CREAT
+        file.write(secrets.token_hex(32) + "\n")
+    return path
+
+
+def _key_args(mission: Mission, out_dir: Path, key_file: Path | None) -> tuple[str, ...]:
+    """The ``--signing-key`` both processes get: the given file, none when the mission names
+    one (each reads it from the mission), else a fresh one in the run folder."""
+    if key_file is not None:
+        return ("--signing-key", str(key_file))
+    if mission.sitl.signing_key_file:
+        return ()
+    return ("--signing-key", str(write_fresh_key(out_dir / KEY_NAME)))
+
+
 def _last_line(path: Path) -> str:
     """The last non-empty line of a process's log (its error message), or where to look."""
     lines = [line for line in path.read_text(errors="replace").splitlines() if line.strip()]
@@ -78,13 +105,14 @@ def _last_line(path: Path) -> str:
 def _bound_port(bridge: subprocess.Popen[bytes], port_file: Path, log_path: Path) -> int:
     """The port the bridge bound, once it has written it; RunError if it dies or takes too long."""
     deadline = time.monotonic() + _PORT_WAIT_S
-    while not port_file.exists():
+    while not (text := port_file.read_text() if port_file.exists() else "").endswith("\n"):
+        # not there yet, or caught between its creation and its write (the line ends in a newline)
         if bridge.poll() is not None:
             raise RunError(f"the bridge exited with code {bridge.returncode} before binding; see {log_path}")
         if time.monotonic() > deadline:
             raise RunError(f"the bridge did not bind within {_PORT_WAIT_S:.0f} s")
         time.sleep(0.02)
-    return int(port_file.read_text().strip())
+    return int(text)
 
 
 def _wait_for_both(
@@ -118,13 +146,14 @@ def run_mission(
     rerun: RerunOutput | bool | None = True,
     progress: Callable[[float, float], None] | None = None,
     wind_source: str = "auto",
+    signing_key_file: Path | None = None,
 ) -> RunResult:
     """Fly ``mission`` with a bridge and a guidance process; write summary.json into ``out_dir``.
 
     mutes, link, faults: ``--mute``, ``--link`` and ``--fault`` values for the bridge
     (docs/links-and-faults.md); a mute is a ``commands_lost`` fault there.
     wind_source: where the guidance takes each aircraft's wind from (``formation guide
-    --wind-source``: auto, message, estimate or none).
+    --wind-source``: auto, message, estimate or none); signing_key_file: the key both use.
     rerun: True (the default) records ``out_dir/run.rrd``; a :class:`RerunOutput` says
     where else to send the recording; False or None records nothing. progress: called
     with (sim_time_s, bridge_wall_s) while the run goes on (see :class:`ProgressBar`).
@@ -136,6 +165,7 @@ def run_mission(
     progress_args = ("--progress-file", str(progress_file)) if progress is not None else ()
     link_args = [a for m in mutes for a in ("--mute", m)] + [a for f in faults for a in ("--fault", f)]
     link_args += ["--link", link] if link is not None else []
+    signing_args = _key_args(mission, out_dir, signing_key_file)
     env = {**os.environ, "PYTHONUNBUFFERED": os.environ.get("PYTHONUNBUFFERED", "1")}
     wall_start = time.perf_counter()
     processes: list[subprocess.Popen[bytes]] = []
@@ -145,7 +175,7 @@ def run_mission(
         try:
             bridge = subprocess.Popen(
                 _command("sitl", mission.path, "--out", str(out_dir), "--bind", f"127.0.0.1:{port}",
-                         "--port-file", str(port_file), *rerun_args, *progress_args, *link_args,
+                         "--port-file", str(port_file), *rerun_args, *progress_args, *link_args, *signing_args,
                          *extra_bridge_args),
                 stdout=subprocess.DEVNULL, stderr=bridge_log, env=env,
             )
@@ -153,7 +183,7 @@ def run_mission(
             bound = _bound_port(bridge, port_file, out_dir / "bridge.log")
             guide = subprocess.Popen(
                 _command("guide", mission.path, "--connect", f"udpout:127.0.0.1:{bound}", "--out", str(out_dir),
-                         "--wind-source", wind_source),
+                         "--wind-source", wind_source, *signing_args),
                 stdout=subprocess.DEVNULL, stderr=guide_log, env=env,
             )
             processes.append(guide)
