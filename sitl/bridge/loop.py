@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import replace
 
 from aircraft.envelope import coordinated_turn_rate_rps
@@ -51,9 +51,10 @@ from sitl.bridge.control import ControlOwnership
 from sitl.bridge.failsafe import Change, FailsafeMonitor
 from sitl.bridge.faults import BLOCKS, FaultSchedule, switch_mode
 from sitl.bridge.inbound import Inbound, TickTime
+from sitl.bridge.inbox import Inbox, new_parser, parse_robustly
 from sitl.bridge.modes import Mode, mode_named
 from sitl.bridge.observers import Observers, TickObserver
-from sitl.bridge.outcome import BridgeCounters, BridgeResult, Ignored
+from sitl.bridge.outcome import BridgeCounters, BridgeResult
 from sitl.bridge.radio import Radio
 from sitl.bridge.records import RunRecords
 from sitl.bridge.reports import Reporter
@@ -66,28 +67,7 @@ from sitl.wire.framing import decode_datagram, framer, pack
 from sitl.wire.tlog import tlog_timestamp_us
 from sitl.wire.udp import Address, Peer, UdpLink, batch_packets
 
-_PARSER_SYSTEM_ID = 255
 _TIMESYNC = framer("TIMESYNC")
-
-
-def _new_parser() -> mavlink.MAVLink:
-    return encoder(_PARSER_SYSTEM_ID)
-
-
-class _Inbox:
-    """The bridge's incoming datagrams, as its clock serves them (a clock.Inbox)."""
-
-    def __init__(self, link: UdpLink, handle: Callable[[bytes, Peer], Heard], stop: threading.Event) -> None:
-        self._link = link
-        self._handle = handle
-        self._stop = stop
-
-    def handle_next(self, timeout_s: float, spin_s: float = 0.0) -> Heard | None:
-        received = self._link.receive(timeout_s, spin_s=spin_s)
-        return None if received is None else self._handle(*received)
-
-    def stopping(self) -> bool:
-        return self._stop.is_set()
 
 
 def display_request(request: VehicleCommand) -> VehicleCommand:
@@ -135,8 +115,8 @@ class Bridge:
         self._outbox: dict[Address, list[bytes]] = {}  # replies to a datagram, sent when it is handled
         self._stop = threading.Event()
         self._closed = False
-        self._link = UdpLink(config.bind_host, config.bind_port, config.outputs, peer_state=_new_parser)
-        self._inbox = _Inbox(self._link, self._handle_datagram, self._stop)
+        self._link = UdpLink(config.bind_host, config.bind_port, config.outputs, peer_state=new_parser)
+        self._inbox = Inbox(self._link, self._handle_datagram, self._stop)
         self._sealing = None if signing_key is None else Sealing(signing_key, self._tick, self._reporter)
         self._inbound = Inbound(
             self._systems, self.counters, self._control, self._reporter, self._reply, self._stream_reply, self._tick
@@ -373,7 +353,7 @@ class Bridge:
             self._link.send(self._last_burst, to=[peer.address])
         messages = decode_datagram(data)
         if messages is None:  # not plain MAVLink 2 frames without strings
-            messages = self._parse_robustly(data, peer)
+            messages = parse_robustly(data, peer, self.counters)
         heard = Heard.NOTHING
         for message in messages:
             if message.get_type() == "TIMESYNC":
@@ -386,17 +366,6 @@ class Bridge:
         if self._outbox:
             self._flush_replies()
         return heard
-
-    def _parse_robustly(self, data: bytes, peer: Peer) -> list[mavlink.MAVLink_message]:
-        """The messages of a datagram by pymavlink's robust parser (BAD_DATA for garbage)."""
-        parser = peer.state
-        messages = list(parser.parse_buffer(data) or ())
-        if parser.buf_len() > 0:
-            # UDP carries whole packets: a partial one left over is garbage, and a fresh
-            # parser keeps it from swallowing the start of the next datagram.
-            self.counters.ignore(Ignored.GARBAGE)
-            peer.state = _new_parser()
-        return messages
 
     def _on_timesync(self, message: mavlink.MAVLink_message, address: Address) -> Heard:
         tick_ns = self._tick.tick_ns

@@ -25,8 +25,7 @@ import sys
 import time
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
-from enum import StrEnum
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +37,7 @@ from guidance.wind import mean_wind
 from sitl.bridge.clock import LOCKSTEP_SPIN_S, Clock
 from sitl.guide.autopilot import AutopilotSession, HandshakeError, Phase, Timing
 from sitl.guide.commands import AircraftOutput, AirspeedRule
+from sitl.guide.flown import FlownAircraft, GuideClock
 from sitl.guide.latency import LatencyCompensation
 from sitl.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_link, plan_connections, wait_any
 from sitl.guide.recorder import GuideRecorder, GuideResult, tally
@@ -65,25 +65,6 @@ _WANTED = frozenset((
     mavlink.MAVLINK_MSG_ID_PARAM_VALUE, mavlink.MAVLINK_MSG_ID_COMMAND_ACK,
 ))
 _Link = FastUdpLink | PymavlinkLink
-
-
-class GuideClock(StrEnum):
-    """What ticks the guidance: the endpoint's lockstep clock, or its own."""
-
-    LOCKSTEP = "lockstep"
-    OWN = "own"
-
-
-@dataclass
-class _Aircraft:
-    """One flown aircraft: its link, session, telemetry and (once commandable) its output."""
-
-    name: str
-    link: int
-    session: AutopilotSession
-    telemetry: AircraftTelemetry
-    output: AircraftOutput | None = None
-    reported: tuple[float, str] | None = None
 
 
 class GuidanceClient:
@@ -122,7 +103,7 @@ class GuidanceClient:
         optional = dict.fromkeys(OPTIONAL_STREAMS, mission.rates.telemetry_hz)
         fresh_s = max(WIND_FRESH_S, 3.0 / mission.rates.telemetry_hz)  # a few missed WINDs are not stale
         self._aircraft = {
-            name: _Aircraft(name, self.plan.link_of[name],
+            name: FlownAircraft(name, self.plan.link_of[name],
                             AutopilotSession(name, mission.system_id(name), self._mav, rates, timing, optional),
                             AircraftTelemetry(source=wind_source, wind_fresh_s=fresh_s))
             for name in names
@@ -288,7 +269,7 @@ class GuidanceClient:
             out[flown.link] += [p.data for p in packets]
         return sent
 
-    def _session_step(self, aircraft: _Aircraft, time_s: float) -> list[Any]:
+    def _session_step(self, aircraft: FlownAircraft, time_s: float) -> list[Any]:
         """One aircraft's handshake requests and expired acknowledgements at ``time_s``."""
         session = aircraft.session
         for lost in session.expire(time_s):

@@ -14,6 +14,8 @@ from pathlib import Path
 
 from guidance.controller import FormationSpec, LeaderFrame
 from guidance.formation import Classification
+from sitl.bridge.faults import Fault
+from sitl.bridge.radio import LinkModel
 from sitl.mission.checks import (
     WindCase,
     build_tree,
@@ -34,8 +36,10 @@ from sitl.mission.schema import (
     Rates,
     SitlSettings,
     VehicleSpec,
+    WindSpec,
 )
 from sitl.mission.tables import (
+    LeaderTable,
     check_successor,
     read_gains,
     read_home,
@@ -45,7 +49,7 @@ from sitl.mission.tables import (
     read_sitl,
     read_wind,
 )
-from sitl.mission.vehicles import read_vehicles
+from sitl.mission.vehicles import VehicleTables, read_vehicles
 
 __all__ = [
     "UNICYCLE", "Mission", "MissionError", "MissionTable", "Rates", "SitlSettings", "VehicleSpec",
@@ -68,6 +72,15 @@ def load_mission(path: str | Path) -> Mission:
     return parse_mission(data, shown)
 
 
+def _check_air_and_link(r: Reader, header: MissionTable, wind: WindSpec, fleet: VehicleTables, leader: LeaderTable,
+                        link: LinkModel, faults: tuple[Fault, ...]) -> None:
+    """The wind against the fleet, and the link and faults against its flown vehicles."""
+    check_wind(r, wind, fleet, leader.name if leader.virtual else None)
+    flown = [v.name for v in fleet.specs]
+    check_link(r, link, flown)
+    check_faults(r, faults, flown, header.duration_s)
+
+
 def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     """Validate a mission already parsed from TOML; ``path`` names it in messages."""
     r = Reader()
@@ -85,10 +98,7 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     if tree is not None:
         check_successor(r, leader, tree)
     if fleet.names_ok:
-        check_wind(r, wind, fleet, leader.name if leader.virtual else None)
-        flown = [v.name for v in fleet.specs]
-        check_link(r, link, flown)
-        check_faults(r, faults, flown, header.duration_s)
+        _check_air_and_link(r, header, wind, fleet, leader, link, faults)
     ground_root = leader.virtual and leader.frame is LeaderFrame.GROUND
     wind_mps = wind.speed_mps if math.isfinite(wind.speed_mps) else 0.0  # a wrong wind is already reported
 
@@ -99,9 +109,7 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         classification = check_formation(r, formation, fleet, WindCase(wind_mps, ground_root))
         if classification is not None:
             check_turbulence_floor(r, formation, fleet, wind, WindCase(wind_mps, ground_root), home.alt_m)
-    separation_m = header.min_separation_m
-    if separation_m is None:
-        separation_m = default_min_separation_m(fleet.specs)
+    separation_m = default_min_separation_m(fleet.specs) if header.min_separation_m is None else header.min_separation_m
     # NaN: a wrong value, already reported
     if formation is not None and classification is not None and math.isfinite(separation_m):
         check_separation(r, formation, fleet, separation_m)

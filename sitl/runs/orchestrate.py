@@ -135,6 +135,18 @@ def _wait_for_both(
     return bridge.wait(), guide.wait(timeout=60)
 
 
+def _bridge_flags(
+    out_dir: Path, rerun: RerunOutput | bool | None, progress_file: Path | None, mutes: tuple[str, ...],
+    link: str | None, faults: tuple[str, ...],
+) -> list[str]:
+    """The bridge's options for the run's recording, progress, link and faults."""
+    output = rerun_output(out_dir, rerun)
+    flags = list(output.sitl_args()) if output is not None else []
+    flags += ["--progress-file", str(progress_file)] if progress_file is not None else []
+    flags += [a for m in mutes for a in ("--mute", m)] + [a for f in faults for a in ("--fault", f)]
+    return flags + (["--link", link] if link is not None else [])
+
+
 def run_mission(
     mission: Mission,
     out_dir: Path,
@@ -160,12 +172,9 @@ def run_mission(
     """
     _prepare_folder(mission, out_dir)
     port_file, progress_file = out_dir / "bridge.port", out_dir / PROGRESS_NAME
-    output = rerun_output(out_dir, rerun)
-    rerun_args = output.sitl_args() if output is not None else ()
-    progress_args = ("--progress-file", str(progress_file)) if progress is not None else ()
-    link_args = [a for m in mutes for a in ("--mute", m)] + [a for f in faults for a in ("--fault", f)]
-    link_args += ["--link", link] if link is not None else []
     signing_args = _key_args(mission, out_dir, signing_key_file)
+    bridge_args = [*_bridge_flags(out_dir, rerun, progress_file if progress is not None else None, mutes, link,
+                                  faults), *signing_args, *extra_bridge_args]
     env = {**os.environ, "PYTHONUNBUFFERED": os.environ.get("PYTHONUNBUFFERED", "1")}
     wall_start = time.perf_counter()
     processes: list[subprocess.Popen[bytes]] = []
@@ -175,8 +184,7 @@ def run_mission(
         try:
             bridge = subprocess.Popen(
                 _command("sitl", mission.path, "--out", str(out_dir), "--bind", f"127.0.0.1:{port}",
-                         "--port-file", str(port_file), *rerun_args, *progress_args, *link_args, *signing_args,
-                         *extra_bridge_args),
+                         "--port-file", str(port_file), *bridge_args),
                 stdout=subprocess.DEVNULL, stderr=bridge_log, env=env,
             )
             processes.append(bridge)
