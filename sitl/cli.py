@@ -263,7 +263,7 @@ def _add_wind_source_flag(parser: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     from sitl.runs.orchestrate import RRD_NAME, RunError, run_mission
     from sitl.runs.progress import ProgressBar
-    from sitl.runs.summary import table
+    from sitl.runs.table import table
 
     mission = _load(args.mission)
     out_dir = Path(args.out) if args.out else Path("runs") / mission.name

@@ -25,7 +25,8 @@ from guidance.controller import LeaderFrame
 from sitl.bridge.truth import TruthRecorder, load_truth
 from sitl.mission.load import load_mission
 from sitl.mission.schema import MissionGust, WindSpec
-from sitl.runs.summary import WindSummary, summarize, table
+from sitl.runs.summary import WindSummary, summarize
+from sitl.runs.table import table
 from sitl.runs.tracks import (
     GuidanceRecord,
     Track,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +19,7 @@ import numpy as np
 
 from sitl.bridge.truth import Truth, load_truth
 from sitl.mission.load import UNICYCLE, Mission, VehicleSpec
+from sitl.runs.recovery import FaultRecovery, fault_recoveries
 from sitl.runs.separation import Separation, closest_approach
 from sitl.runs.tracks import (
     GuidanceRecord,
@@ -135,13 +136,15 @@ class MavlinkCounts:
 @dataclass(frozen=True)
 class Checks:
     """The pass/fail checks of a run; the run is ok when every one holds. separation: no
-    two flown vehicles came closer than the mission's min_separation_m."""
+    two flown vehicles came closer than the mission's min_separation_m; recovered: every
+    follower came back within tolerance after every fault (:mod:`sitl.runs.recovery`)."""
 
     airspeed_above_stall: bool
     no_crash: bool
     contact: bool
     converged: bool
     separation: bool
+    recovered: bool = True
 
     @property
     def failed(self) -> list[str]:
@@ -177,6 +180,7 @@ class Summary:
     pairs: list[PairSummary]
     processes: Processes | None = None
     separation: Separation | None = None
+    faults: list[FaultRecovery] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -191,6 +195,7 @@ class Summary:
                                                 "wall_time_s", "real_time_factor", "tolerance_m", "min_separation_m",
                                                 "wind", "mavlink", "checks")}
         ordered["separation"] = fields["separation"]
+        ordered["faults"] = fields["faults"]
         ordered["ok"] = self.ok
         ordered["vehicles"] = fields["vehicles"]
         ordered["pairs"] = fields["pairs"]
@@ -304,6 +309,7 @@ def summarize(
     wall = wall_time_s if wall_time_s is not None else bridge.get("wall_time_s", float("nan"))
     guidance_failed = processes is not None and processes.guidance_rc != 0
     separation = closest_approach(truth, mission.min_separation_m)
+    faults = fault_recoveries(mission, truth, tracks, guidance, bridge.get("events", []))
     checks = Checks(
         airspeed_above_stall=all(v.airspeed_above_stall for v in vehicles),
         no_crash=not any(v.crashed for v in vehicles),
@@ -311,6 +317,7 @@ def summarize(
         and not guidance_failed,
         converged=all(v.convergence_time_s is not None for v in vehicles if v.parent is not None),
         separation=separation is None or separation.ok,
+        recovered=all(f.recovered for f in faults),
     )
     return Summary(
         mission=mission.name,
@@ -329,6 +336,7 @@ def summarize(
         pairs=pairs,
         processes=processes,
         separation=separation,
+        faults=faults,
     )
 
 
@@ -355,46 +363,3 @@ def pair_statistics(tracks: dict[str, Track], names: list[str], window: slice) -
                 b_in_a_mean_m=[float(x) for x in b_in_a.mean(axis=0)],
             ))
     return result
-
-
-def _figure(value: float | None) -> str:
-    return "-" if value is None else f"{value:.3g}"
-
-
-def table(summary: Summary) -> str:
-    """A short fixed-width table of a summary, ending with the checks and why a run failed.
-
-    ``err m`` is the final formation error; ``rms m``, ``p95 m``, ``max m`` are over the settled part."""
-    lines = [
-        (f"{summary.mission}: {summary.formation_type}, {summary.sim_time_s:.1f} s simulated in "
-         f"{summary.wall_time_s:.1f} s ({summary.real_time_factor or 0:.0f}x real time)"),
-        (f"{'vehicle':<13}{'parent':<13}{'aircraft':<10}{'min v':>8}{'stall':>8}{'final v':>9}{'err m':>9}"
-         f"{'rms m':>7}{'p95 m':>7}{'max m':>7}{'conv s':>8}{'failsafe':>9}"),
-    ]
-    for v in summary.vehicles:
-        err, rms, p95, worst = (_figure(x) for x in (v.formation_error_final_m, v.formation_error_rms_m,
-                                                     v.formation_error_p95_m, v.formation_error_max_m))
-        conv = "-" if v.convergence_time_s is None else f"{v.convergence_time_s:.1f}"
-        if v.parent is not None and v.convergence_time_s is None:
-            conv = "never"
-        lines.append(
-            f"{v.name:<12} {v.parent or '-':<12} {v.aircraft:<10}{v.min_airspeed_mps:8.2f}"
-            f"{v.stall_airspeed_mps:8.1f}{v.final_airspeed_mps:9.3f}{err:>9}{rms:>7}{p95:>7}{worst:>7}"
-            f"{conv:>8}{v.failsafe_s:9.1f}"
-        )
-    w = summary.wind
-    if w.speed_mps > 0 or w.turbulence != "none" or w.gusts:
-        lines.append(f"wind {w.north_mps:g} m/s north, {w.east_mps:g} m/s east; turbulence {w.turbulence}; "
-                     f"{w.gusts} gusts; leader frame {w.leader_frame}")
-    link = summary.mavlink
-    sep = summary.min_separation_m
-    lines.append(
-        f"attitude targets sent {link.attitude_targets_sent}, flown {link.attitude_targets_flown}; "
-        f"commands sent {link.commands_sent}, received {link.commands_received}; "
-        f"ignored {sum(link.ignored.values())}; min separation {'-' if sep is None else f'{sep:.1f} m'}"
-    )
-    failed = summary.checks.failed
-    lines.append("checks: " + ("all passed" if not failed else "FAILED " + ", ".join(failed)))
-    if summary.separation is not None and not summary.separation.ok:
-        lines.append(summary.separation.failure_line())
-    return "\n".join(lines)
