@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from sitl.bridge.clock import Clock
+from sitl.wire.udp import write_port_file
 
 
 def _load(path: str):
@@ -213,7 +214,7 @@ def _sitl(args: argparse.Namespace) -> int:
     try:
         bridge = Bridge(vehicles, config, observers, signing_key=key)
         if args.port_file:
-            Path(args.port_file).write_text(f"{bridge.port}\n")
+            write_port_file(Path(args.port_file), bridge.port)
         signed = ", signed" if key is not None else ""
         print(f"bridge: {len(vehicles)} vehicles on udp {host}:{bridge.port} ({config.clock}{signed})",
               file=sys.stderr)
@@ -242,6 +243,8 @@ def _guide(args: argparse.Namespace) -> int:
     try:
         client = GuidanceClient(mission, plan, Path(args.out) if args.out else None,
                                 wind_source=WindSource(args.wind_source))
+        if args.port_file and client.local_port is not None:
+            write_port_file(Path(args.port_file), client.local_port)
         result = client.run()
     except (HandshakeError, LinkError) as err:
         print(f"formation guide: {err}", file=sys.stderr)
@@ -347,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "udpin:HOST:PORT or udp:HOST:PORT (listen), tcp:HOST:PORT, or a serial DEVICE,BAUD; "
                        "NAME=URL gives aircraft NAME its own link (repeatable)")
     guide.add_argument("--out", help="folder for guidance.npz and guidance.json")
+    guide.add_argument("--port-file", help=argparse.SUPPRESS)
     _add_wind_source_flag(guide)
     guide.set_defaults(handler=_guide)
 

@@ -130,6 +130,12 @@ class GuidanceClient:
         self._flying: dict[str, tuple[float, float]] = {}
         self._ideal = {v.name for v in mission.vehicles if v.aircraft == UNICYCLE}
 
+    @property
+    def local_port(self) -> int | None:
+        """The UDP port the first link receives on (None for a link that is not plain UDP)."""
+        first = self._links[0] if self._links else None
+        return first.local_port if isinstance(first, FastUdpLink) else None
+
     def close(self) -> None:
         """Close every link."""
         for link in self._links:

@@ -238,6 +238,11 @@ class FastUdpLink:
     def fileno(self) -> int:
         return self._socket.fileno()
 
+    @property
+    def local_port(self) -> int:
+        """The UDP port this link receives on."""
+        return int(self._socket.getsockname()[1])
+
     def send(self, data: bytes) -> None:
         datagrams = [data] if self._signing is None else self._signing.outgoing(data)
         for peer in self._peers:

@@ -52,6 +52,8 @@ class RunResult:
     guide_rc: int
     report: Summary
 
+#: Where `formation run` has the guidance write the UDP port it receives on.
+GUIDANCE_PORT_NAME = "guidance.port"
 
 def _command(*args: str) -> list[str]:
     return [sys.executable, "-m", "sitl.cli", *args]
@@ -69,8 +71,8 @@ def rerun_output(out_dir: Path, rerun: RerunOutput | bool | None) -> RerunOutput
 def _prepare_folder(mission: Mission, out_dir: Path) -> None:
     """Clear what an earlier run left in ``out_dir`` and copy the mission file there."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    for stale in ("bridge.port", "truth.npz", "bridge.json", "guidance.npz", "guidance.json", "summary.json",
-                  RRD_NAME, PROGRESS_NAME):
+    for stale in ("bridge.port", GUIDANCE_PORT_NAME, "truth.npz", "bridge.json", "guidance.npz", "guidance.json",
+                  "summary.json", RRD_NAME, PROGRESS_NAME):
         (out_dir / stale).unlink(missing_ok=True)
     source = Path(mission.path)
     if source.is_file() and source.resolve() != (out_dir / MISSION_COPY).resolve():
@@ -191,6 +193,7 @@ def run_mission(
             bound = _bound_port(bridge, port_file, out_dir / "bridge.log")
             guide = subprocess.Popen(
                 _command("guide", mission.path, "--connect", f"udpout:127.0.0.1:{bound}", "--out", str(out_dir),
+                         "--port-file", str(out_dir / GUIDANCE_PORT_NAME),
                          "--wind-source", wind_source, *signing_args),
                 stdout=subprocess.DEVNULL, stderr=guide_log, env=env,
             )
