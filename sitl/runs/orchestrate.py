@@ -32,6 +32,8 @@ RRD_NAME = "run.rrd"
 #: A copy of the mission file, so a run folder can be plotted on its own.
 MISSION_COPY = "mission.toml"
 PROGRESS_NAME = "progress"
+#: Where `formation run` has the guidance write the UDP port it receives on.
+GUIDANCE_PORT_NAME = "guidance.port"
 #: The fresh signing key file of a run whose mission names none.
 KEY_NAME = "signing.key"
 
@@ -52,8 +54,6 @@ class RunResult:
     guide_rc: int
     report: Summary
 
-#: Where `formation run` has the guidance write the UDP port it receives on.
-GUIDANCE_PORT_NAME = "guidance.port"
 
 def _command(*args: str) -> list[str]:
     return [sys.executable, "-m", "sitl.cli", *args]
