@@ -13,7 +13,7 @@ from sitl.bridge.config import BridgeConfig
 from sitl.bridge.faults import Fault, FaultKind, FaultSchedule, fault_problems, parse_fault, parse_mute
 from sitl.bridge.loop import Bridge
 from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import GUIDED, LOITER, RTL, fly_scripted, roll_target
+from sitl.guide.scripted import GUIDED, LOITER, RTL, fly_scripted, roll_target, set_mode
 from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID
 
 C172 = envelope_for("c172p")
@@ -33,7 +33,10 @@ def config(faults, tmp_path=None, duration_s=3.0):
 
 
 def steer(time_s, view):
-    return [roll_target(s, 0.2 * math.sin(0.5 * time_s)) for s in (1, 2)]
+    """A roll for each aircraft every tick; GUIDED is selected first, since only the peer
+    that selected it steers (sitl/bridge/control.py)."""
+    selected = [set_mode(s, GUIDED) for s in (1, 2)] if time_s == 0.0 else []
+    return selected + [roll_target(s, 0.2 * math.sin(0.5 * time_s)) for s in (1, 2)]
 
 
 def heard_by_tick(client, kind, system_id):

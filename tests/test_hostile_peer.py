@@ -201,11 +201,11 @@ NO_TAKEOVER = (Kind.RANDOM_BYTES, Kind.TRUNCATED, Kind.CORRUPTED, Kind.ATTITUDE_
 def run_bridge_under_attack(tmp_path, duration_s: float, per_tick: int, kinds=tuple(Kind), lockstep_timeout_s=20.0,
                             first_tick: int = 1, startup_timeout_s=20.0):
     """A lockstep bridge with two unicycles starting in GUIDED, a ground station that
-    steers them level and answers every tick, and a hostile peer that greets the bridge,
-    then sends ``per_tick`` datagrams of ``kinds`` at every tick from ``first_tick`` on,
-    just before the ground station's (driven from the tick, not the wall clock). From tick
-    1 the ground station has answered once, so it holds control. Returns (the bridge's
-    result, the peer's counts, the peer)."""
+    selects GUIDED for both at its first tick, steers them level and answers every tick,
+    and a hostile peer that greets the bridge, then sends ``per_tick`` datagrams of
+    ``kinds`` at every tick from ``first_tick`` on, just before the ground station's
+    (driven from the tick, not the wall clock). From its first tick the ground station
+    holds control. Returns (the bridge's result, the peer's counts, the peer)."""
     from sitl.bridge.loop import Bridge
 
     bridge = Bridge([unicycle("a", 0.0), unicycle("b", 100.0)],
@@ -227,6 +227,9 @@ def run_bridge_under_attack(tmp_path, duration_s: float, per_tick: int, kinds=tu
             if message is None or message.tc1 != 0 or message.get_srcComponent() != apm.MAV_COMP_ID_USER1:
                 continue
             peer.send(per_tick if tick >= first_tick else 0)
+            if tick == 0:  # only the peer that selects GUIDED steers (sitl/bridge/control.py)
+                for system in (1, 2):
+                    conn.mav.set_mode_send(system, apm.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 15)
             tick += 1
             for system in (1, 2):  # level wings, as a guidance holding its place would
                 conn.mav.set_attitude_target_send(0, system, 1, 0xC6, [1.0, 0.0, 0.0, 0.0], 0, 0, 0, 0)
@@ -279,14 +282,28 @@ def test_what_a_bridge_without_a_key_acts_on(tmp_path):
 
 
 @pytest.mark.sitl
-def test_without_a_key_control_goes_to_whoever_steers_first(tmp_path):
+def test_steering_first_takes_no_control_only_selecting_guided_does(tmp_path):
     # the peer's SET_ATTITUDE_TARGETs reach the bridge before the ground station's first
-    # answer: the bridge flies them and refuses the ground station (the rule of
-    # sitl/bridge/inbound.py, which signing must replace)
+    # answer and its selection of GUIDED: none is flown, since control goes only to the
+    # peer that selects GUIDED (sitl/bridge/control.py), never to whoever steers first
     result, sent, _ = run_bridge_under_attack(tmp_path, duration_s=1.0, per_tick=2, kinds=(Kind.ATTITUDE_TARGET,),
                                               lockstep_timeout_s=0.05, first_tick=0, startup_timeout_s=0.5)
     counters = result.counters
-    assert sent["set_attitude_target"] > 0 and counters.attitude_targets_flown > 0
-    assert counters.ignored["not_in_control"] >= 2  # the ground station's first targets, one per aircraft
-    assert counters.lockstep_answers == 0  # its answers are not the controller's either
-    assert np.abs(load_truth(tmp_path / "truth.npz").bank_rad).max() > 0.05  # the peer's roll was flown
+    assert sent["set_attitude_target"] > 0
+    assert counters.ignored["not_in_control"] >= sent["set_attitude_target"]
+    assert counters.attitude_targets_flown > 0  # the ground station's, once it selected GUIDED
+    assert np.abs(load_truth(tmp_path / "truth.npz").bank_rad).max() == 0.0  # the peer's roll was never flown
+
+
+def test_a_hostile_peer_is_retargeted_before_it_starts_and_only_at_loopback():
+    peer = hostile_peer([("127.0.0.1", 9)], [1], seed=3)
+    try:
+        peer.retarget([("127.0.0.1", 10), ("127.0.0.1", 11)])
+        assert peer.config.targets == (("127.0.0.1", 10), ("127.0.0.1", 11))
+        with pytest.raises(ValueError, match="loopback only"):
+            peer.retarget([("192.0.2.1", 10)])
+        peer.start()
+        with pytest.raises(RuntimeError, match="before it starts"):
+            peer.retarget([("127.0.0.1", 12)])
+    finally:
+        peer.stop()

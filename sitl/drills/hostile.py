@@ -20,7 +20,7 @@ import socket
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from sitl.drills.forge import ATTACKER_COMPONENT_ID, ATTACKER_SYSTEM_ID, Forge, ForgeConfig, Kind
 from sitl.wire.dialect import encoder, mavlink
@@ -87,6 +87,13 @@ class HostilePeer:
         """Datagrams sent so far, by kind (the :class:`~sitl.drills.forge.Kind` values)."""
         with self._lock:
             return dict(self.forge.sent)
+
+    def retarget(self, targets: Sequence[Address]) -> None:
+        """Attack ``targets`` (loopback) instead, before :meth:`start`: the peer's own
+        address may be needed first, to be made a receiver of what it will replay."""
+        if self._thread is not None:
+            raise RuntimeError("retarget a hostile peer before it starts")
+        self.config = replace(self.config, targets=tuple(targets))
 
     def greet(self) -> None:
         """A HEARTBEAT to every target, as a ground station speaks first (not counted as hostile)."""
