@@ -167,3 +167,76 @@ def test_in_process_motion_is_the_air_track_and_the_wind_at_the_vehicle():
     assert motion.wind_ne_mps == (3.0, -4.0)
     assert motion.heading_rad == pytest.approx(
         air_track_rad((state.velocity_north_mps, state.velocity_east_mps), (3.0, -4.0)))
+
+
+def feed_lossy(telemetry, t_ms, lost, with_wind=False):
+    """feed() through a link that lost the messages named in ``lost`` (a set of
+    'local', 'attitude', 'vfr'); VFR_HUD and the rest of the burst as feed() sends them."""
+    chi = TURN_RATE_RPS * t_ms / 1000.0
+    vn = AIRSPEED_MPS * math.cos(chi) + TRUE_WIND[0]
+    ve = AIRSPEED_MPS * math.sin(chi) + TRUE_WIND[1]
+    if "local" not in lost:
+        telemetry.on_message(mavlink.MAVLink_local_position_ned_message(t_ms, 10.0, 20.0, -300.0, vn, ve, 0.0),
+                             mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
+    if "attitude" not in lost:
+        telemetry.on_message(mavlink.MAVLink_attitude_message(t_ms, 0.3, 0.0, chi, 0.0, 0.0, 0.0),
+                             mavlink.MAVLINK_MSG_ID_ATTITUDE)
+    if "vfr" not in lost:
+        telemetry.on_message(mavlink.MAVLink_vfr_hud_message(AIRSPEED_MPS, math.hypot(vn, ve), 0, 50, 300.0, 0.0),
+                             mavlink.MAVLINK_MSG_ID_VFR_HUD)
+    if with_wind:
+        telemetry.on_message(wind_message(TRUE_WIND), mavlink.MAVLINK_MSG_ID_WIND)
+    telemetry.motion()
+
+
+def test_a_sample_whose_attitude_was_lost_does_not_feed_the_wind_estimate():
+    # no sideslip here, so every sample of its own instant gives the true wind; a
+    # LOCAL_POSITION_NED paired with the ATTITUDE before it (its own lost) would give a nose
+    # omega 0.1 s = 0.01 rad behind, a sample 0.4 m/s off (the c172p's case: 0.35 m/s)
+    rng = np.random.default_rng(5)
+    telemetry = AircraftTelemetry(source=WindSource.ESTIMATE)
+    unpaired = 0
+    for k in range(300):
+        lost = {name for name in ("attitude", "vfr") if rng.random() < 0.4}
+        feed_lossy(telemetry, 100 * k, lost)
+        unpaired += bool(lost) and not telemetry.paired()
+    assert unpaired > 100
+    error = math.hypot(telemetry.estimator.wind_ne_mps[0] - TRUE_WIND[0],
+                       telemetry.estimator.wind_ne_mps[1] - TRUE_WIND[1])
+    assert error < 1e-5  # float32 velocities on the wire
+
+
+def test_a_companion_of_another_instant_gives_no_turn_sample():
+    telemetry = AircraftTelemetry()
+    feed_lossy(telemetry, 0, set())
+    assert telemetry.turn_sample() is not None
+    feed_lossy(telemetry, 100, {"attitude"})  # the roll held is 100 ms older than the track rate
+    assert not telemetry.paired() and telemetry.turn_sample() is None
+    feed_lossy(telemetry, 200, {"attitude", "vfr"})
+    assert telemetry.turn_sample() is None
+    feed_lossy(telemetry, 300, set())
+    assert telemetry.paired() and telemetry.turn_sample()[0] == 0.3
+
+
+def test_a_stale_wind_message_gives_way_to_the_estimate_less_its_bias_turned_with_the_track():
+    # the nose SIDESLIP_RAD off the track: each estimator sample is V beta (0.70 m/s) off,
+    # across the track, and turns with it; WIND says the truth. Once WIND goes stale (one
+    # comes every fifth second) the wind flown is the estimate with the offset the last WIND
+    # had from it, turned through the track's turn since, so the air track does not step
+    telemetry = AircraftTelemetry(source=WindSource.AUTO, wind_fresh_s=1.0)
+    worst_m, raw_m, stale = 0.0, [], 0
+    for k in range(600):
+        feed(telemetry, 100 * k, with_wind=k % 50 == 0, wind=TRUE_WIND)
+        telemetry.motion()
+        seen = telemetry.observation
+        if k >= 300 and seen.used is WindUsed.ESTIMATE:  # past the filter's start, e^(-30 / 2.4)
+            stale += 1
+            worst_m = max(worst_m, math.dist(seen.wind_ne_mps, TRUE_WIND))
+            raw_m.append(math.dist(seen.estimate_ne_mps, TRUE_WIND))
+    assert stale > 200
+    # the first-order filter (tau 2.4 s) passes a bias turning at omega scaled by
+    # 1 / sqrt(1 + (omega tau)^2): 0.68 m/s, steady in the track's axes
+    tau = telemetry.estimator.time_constant_s
+    expected = AIRSPEED_MPS * math.sin(SIDESLIP_RAD) / math.hypot(1.0, TURN_RATE_RPS * tau)
+    assert min(raw_m) == pytest.approx(expected, rel=1e-3) and max(raw_m) == pytest.approx(expected, rel=1e-3)
+    assert worst_m < 1e-5  # float32 velocities, and the start's e^(-30 / 2.4) of 0.7 m/s

@@ -12,6 +12,11 @@ psi' cos(phi), not the turn rate of eq. (1), so it is not read.
 A LOCAL_POSITION_NED sample is taken in (wind, track, estimate) when the next one comes or
 when guidance asks for the motion, whichever is first, so the ATTITUDE and VFR_HUD of the
 same instant have had the chance to arrive.
+A lossy link loses each of them alone: the wind estimator and the bank model's turn sample
+take a LOCAL_POSITION_NED only with an ATTITUDE and a VFR_HUD of its own instant
+(:data:`PAIR_TOLERANCE_MS`), never with the ones a sample older, and under ``auto`` a WIND
+gone stale gives way to the estimate less the bias it had against the last fresh WIND
+(:meth:`AircraftTelemetry.wind`).
 
 Telemetry is taken by its own time. A link may lose, delay, duplicate and reorder packets:
 a LOCAL_POSITION_NED or ATTITUDE older (by time_boot_ms) than the one held is dropped and
@@ -31,6 +36,7 @@ from enum import IntEnum, StrEnum
 from typing import Any
 
 from guidance.formation import Motion, measured_motion
+from guidance.se2 import cos_sin
 from guidance.track import TrackRateEstimator
 from guidance.wind import WindEstimator, air_track_rad, wind_from_message
 from sitl.wire.dialect import mavlink
@@ -49,12 +55,18 @@ OPTIONAL_STREAMS = (ID_WIND,)
 TRACK_RATE_WINDOW_S = 0.5
 #: A WIND message older than this (s of the aircraft's time) is stale.
 WIND_FRESH_S = 2.0
+#: Farthest apart, ms, an ATTITUDE or VFR_HUD and a LOCAL_POSITION_NED are taken as of one
+#: instant. A yaw 100 ms old (its own ATTITUDE lost) is omega 0.1 s off the nose, 0.35 m/s
+#: of false wind at 45 m/s and 4.5 deg/s in the estimator's sample; 20 ms (two streams of
+#: one autopilot loop) is at most 0.07 m/s.
+PAIR_TOLERANCE_MS = 20
 
 
 class WindSource(StrEnum):
     """Where an aircraft's wind comes from: ``auto`` (the WIND message while it is fresh,
-    else the estimate, else none), ``message``, ``estimate``, or ``none`` (calm: the heading
-    is the course over ground)."""
+    else the estimate, once a WIND has been fresh with the offset it had from it then, else
+    none), ``message``, ``estimate``, or ``none`` (calm: the heading is the course over
+    ground)."""
 
     AUTO = "auto"
     MESSAGE = "message"
@@ -88,7 +100,8 @@ class AircraftTelemetry:
     """The newest LOCAL_POSITION_NED, ATTITUDE, VFR_HUD and WIND of one system, its wind and
     its air-relative track and track rate."""
 
-    __slots__ = ("_context_ms", "_message_wind", "_pending", "_vfr_ms", "_wind_time_s", "attitude", "estimator",
+    __slots__ = ("_context_ms", "_estimate_offset", "_message_wind", "_pending", "_vfr_ms", "_wind_time_s",
+                 "attitude", "estimator",
                  "local", "observation", "reordered", "repeated", "source", "track", "vfr", "wind_fresh_s",
                  "with_velocity")
 
@@ -111,6 +124,9 @@ class AircraftTelemetry:
         self.observation: WindObservation | None = None
         self._message_wind: tuple[float, float] | None = None
         self._wind_time_s = -math.inf
+        # WIND less the estimate at the last sample flown with a fresh WIND, in the air track's
+        # axes (along, right of it): the estimate's bias, which turns with the aircraft
+        self._estimate_offset: tuple[float, float] | None = None
         self._pending = False
         self.with_velocity = with_velocity
         #: Messages dropped for being older than the one held, and duplicates ignored.
@@ -179,38 +195,73 @@ class AircraftTelemetry:
     def turn_sample(self) -> tuple[float, float, float, float] | None:
         """(time s, roll rad, airspeed m/s, air-track rate rad/s) of the newest sample, for
         the bank model's turn efficiency (:class:`guidance.bank.TurnEfficiency`); None
-        before every stream has arrived."""
-        if self.local is None or self.attitude is None or self.vfr is None:
+        before every stream has arrived, and when the newest ATTITUDE or VFR_HUD is not of
+        the newest LOCAL_POSITION_NED's instant (see :meth:`paired`)."""
+        if self.local is None or self.attitude is None or self.vfr is None or not self.paired():
             return None
         return (self.local.time_boot_ms / 1000.0, float(self.attitude.roll), float(self.vfr.airspeed),
                 self.track.turn_rate_rps)
 
-    def wind(self, time_s: float) -> tuple[WindUsed, tuple[float, float]]:
-        """The wind to fly with at ``time_s`` (s of the aircraft's time) under ``source``."""
+    def wind(self, time_s: float, velocity_ne_mps: tuple[float, float] | None = None
+             ) -> tuple[WindUsed, tuple[float, float]]:
+        """The wind to fly with at ``time_s`` (s of the aircraft's time) under ``source``.
+
+        Under ``auto`` a stale WIND (lost packets: at 1 Hz two lost in a row leave a second
+        without one) gives way to the estimate less its bias, the offset the last fresh WIND
+        had from it: the raw estimate carries the sideslip's V beta (0.5 m/s on the c172p in
+        calm air), and the air track would jump by that over v each time WIND went stale
+        and came back, a step the track rate reads as a turn. The bias lies across the nose,
+        so it turns with the aircraft: the offset is kept in the air track's axes, the track
+        taken through the last WIND's air mass (``velocity_ne_mps``, the sample's ground
+        velocity, m/s; without it the offset is not applied)."""
         fresh = self._message_wind is not None and time_s - self._wind_time_s <= self.wind_fresh_s
         estimate = self.estimator.wind_ne_mps
         if self.source in (WindSource.AUTO, WindSource.MESSAGE) and fresh:
             assert self._message_wind is not None
             return WindUsed.MESSAGE, self._message_wind
         if self.source in (WindSource.AUTO, WindSource.ESTIMATE) and estimate is not None:
+            offset = self._estimate_offset
+            if self.source is WindSource.AUTO and offset is not None and velocity_ne_mps is not None:
+                assert self._message_wind is not None
+                cos_t, sin_t = cos_sin(air_track_rad(velocity_ne_mps, self._message_wind))
+                return WindUsed.ESTIMATE, (estimate[0] + cos_t * offset[0] - sin_t * offset[1],
+                                           estimate[1] + sin_t * offset[0] + cos_t * offset[1])
             return WindUsed.ESTIMATE, estimate
         return WindUsed.NONE, (0.0, 0.0)
+
+    def paired(self) -> bool:
+        """Whether the held ATTITUDE and VFR_HUD are of the held LOCAL_POSITION_NED's instant,
+        within :data:`PAIR_TOLERANCE_MS`: a lossy link loses each alone, and the one held is
+        then a sample older."""
+        if self.local is None or self.attitude is None:
+            return False
+        local_ms = int(self.local.time_boot_ms)
+        return (abs(int(self.attitude.time_boot_ms) - local_ms) <= PAIR_TOLERANCE_MS
+                and abs(self._vfr_ms - local_ms) <= PAIR_TOLERANCE_MS)
 
     def _latest_time_s(self) -> float:
         times = [m.time_boot_ms / 1000.0 for m in (self.local, self.attitude) if m is not None]
         return max(times, default=-math.inf)
 
     def _take_sample(self) -> None:
-        """Take the pending LOCAL_POSITION_NED in: feed the estimator, pick the wind, and
-        add the air velocity's direction to the track rate."""
+        """Take the pending LOCAL_POSITION_NED in: feed the estimator (when the ATTITUDE and
+        VFR_HUD held are of its instant), pick the wind, and add the air velocity's direction
+        to the track rate."""
         if not self._pending or self.attitude is None or self.vfr is None:
             return
         self._pending = False
         local, attitude = self.local, self.attitude
         time_s = local.time_boot_ms / 1000.0
         velocity = (float(local.vx), float(local.vy))
-        estimate = self.estimator.update(time_s, velocity, float(self.vfr.airspeed), attitude.yaw, attitude.pitch)
-        used, wind = self.wind(time_s)
+        if self.paired():
+            estimate = self.estimator.update(time_s, velocity, float(self.vfr.airspeed), attitude.yaw, attitude.pitch)
+        else:
+            estimate = self.estimator.wind_ne_mps
+        used, wind = self.wind(time_s, velocity)
+        if used is WindUsed.MESSAGE and estimate is not None:
+            cos_t, sin_t = cos_sin(air_track_rad(velocity, wind))
+            d_n, d_e = wind[0] - estimate[0], wind[1] - estimate[1]
+            self._estimate_offset = (cos_t * d_n + sin_t * d_e, -sin_t * d_n + cos_t * d_e)
         self.track.update(time_s, velocity[0] - wind[0], velocity[1] - wind[1])
         speed_mps = math.hypot(velocity[0] - wind[0], velocity[1] - wind[1])
         self.observation = WindObservation(used, wind, estimate, air_track_rad(velocity, wind), float(attitude.yaw),
