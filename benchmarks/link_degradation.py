@@ -26,7 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.formation_missions import fly, stall_margin_mps, worst_error  # noqa: E402
+from formation_missions import fly, stall_margin_mps, worst_error  # noqa: E402  (this folder is on the path)
+
 from sitl.runs.orchestrate import RunError  # noqa: E402
 
 MISSION = ROOT / "missions" / "circle_c172p.toml"
