@@ -235,7 +235,8 @@ class GuidanceClient:
         root = self._aircraft.get(self._root)
         if root is not None and root.session.commandable and self._root in motions and self._root in commands \
                 and commands[self._root].target is None:  # the root flying its profile, not following
-            turn_rate = self._root_hold.turn_rate_rps(time_s, motions[self._root].heading_rad)
+            turn_rate = self._root_hold.turn_rate_rps(time_s, motions[self._root].heading_rad,
+                                                       self._latency.ages.get(self._root, 0.0))
             commands[self._root] = replace(commands[self._root], turn_rate_rps=turn_rate)
         sent = self._send_commands(time_s, commands, out)
         observations = {name: a.telemetry.observation for name, a in self._aircraft.items() if name in motions}
