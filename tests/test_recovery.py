@@ -98,3 +98,18 @@ def test_a_run_whose_follower_is_not_back_by_the_end_fails_the_recovered_check(t
     assert code == 1 and not summary["checks"]["recovered"]
     assert summary["faults"][0]["recovered_after_s"]["wing"] is None
     assert "FAILED" in printed and "recovered" in printed and "wing never" in printed
+
+
+@pytest.mark.sitl
+def test_over_a_late_link_the_heartbeat_sent_before_the_switch_releases_nothing(tmp_path, capsys):
+    # 0.5 s each way: the HEARTBEAT still in LOITER, sent just before the switch to GUIDED,
+    # comes after the switch's COMMAND_ACK (sitl/guide/autopilot.py MODE_SETTLE_S). A 10 m
+    # length scale keeps the loop's bandwidth, k1 / L = 0.15 rad/s, well inside what a
+    # second of round trip allows (at L = 1 m, 1.5 rad/s, the wingman never settles).
+    path = tmp_path / "pair.toml"
+    path.write_text(PAIR.replace("length_scale_m = 1.0", "length_scale_m = 10.0"))
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out), "--no-rerun", "--link", "latency_s=0.5"]) == 0
+    guidance = json.loads((out / "guidance.json").read_text())
+    assert guidance["released"] == {} and not [e for e in guidance["events"] if e["kind"] == "lost"]
+    assert "switched to" not in capsys.readouterr().err

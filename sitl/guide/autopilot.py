@@ -32,6 +32,10 @@ from typing import Any
 from sitl.guide.dialect import Limits, OutputDialect, Packet, Target, UnsupportedAutopilotError, dialect_for
 from sitl.wire.dialect import AUTOPILOT_COMPONENT, mavlink
 
+#: A HEARTBEAT out of the commanded mode within this long (s) of the answer that put the
+#: aircraft in it was sent before the change: over a late link it comes after the
+#: COMMAND_ACK (both are as late, and the HEARTBEAT went first). One HEARTBEAT period.
+MODE_SETTLE_S = 1.0
 #: ``formation guide``'s exit code when an aircraft cannot be flown (a handshake that failed).
 COULD_NOT_FLY_EXIT_CODE = 4
 _RESULTS = mavlink.enums["MAV_RESULT"]
@@ -212,8 +216,10 @@ class AutopilotSession:
             self.target = Target(self.system_id, heartbeat._header.srcComponent)
             self._enter(Phase.CONFIGURE, now_s)
         was_commandable = self.mode is not None and self.dialect.is_commandable(self.mode)
-        self.mode = heartbeat.custom_mode
         commandable = self.dialect.is_commandable(heartbeat.custom_mode)
+        if self.phase is Phase.COMMANDING and not commandable and not self._overdue(now_s, MODE_SETTLE_S):
+            return  # sent before the change it contradicts: a late link delivers it after the answer
+        self.mode = heartbeat.custom_mode
         if self.phase is Phase.ENGAGE and commandable and self._engage_asked and self._refusal is None:
             self._commanding(now_s)
         elif self.phase is Phase.COMMANDING and not commandable:
