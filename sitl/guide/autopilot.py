@@ -73,11 +73,15 @@ class HandshakeError(RuntimeError):
 class Timing:
     """Handshake timing, s of the session's clock: requests are repeated every retry_s;
     heartbeat_timeout_s to hear the autopilot, step_timeout_s for each later step;
-    engage_attempts refusals of the mode before giving up; ack_timeout_s for any COMMAND_ACK."""
+    engage_attempts refusals of the mode before giving up; ack_timeout_s for any COMMAND_ACK.
+
+    step_timeout_s is 30 retries: over a link that loses 40 % each way a request and its
+    answer both arrive 36 % of the time, so a parameter is still unread after 30 retries
+    with odds 0.64^30, about 1.5e-6 (after 10, 1.2 %: a run in ten refused)."""
 
     retry_s: float = 1.0
     heartbeat_timeout_s: float = 30.0
-    step_timeout_s: float = 10.0
+    step_timeout_s: float = 30.0
     engage_attempts: int = 3
     ack_timeout_s: float = 2.0
 
@@ -329,9 +333,10 @@ class AutopilotSession:
         if now_s - self._last_request_s >= self.timing.retry_s - 1e-9:
             self._last_request_s = now_s
             packets += [self.dialect.read_parameter(self._mav, self.target, n) for q in missing for n, _ in q.names]
-            if not self._streams_asked:  # always once: streams that already flow may be too slow
-                packets += self.dialect.request_streams(self._mav, self.target, self._rates_hz | self._optional_hz)
-            elif streams:  # still silent after a retry: ask the older way too
+            # at every retry: streams that already flow may be too slow, and a lost request
+            # (for WIND, which is not waited for) would leave its stream at the default rate
+            packets += self.dialect.request_streams(self._mav, self.target, self._rates_hz | self._optional_hz)
+            if self._streams_asked and streams:  # still silent after a retry: ask the older way too
                 packets += self.dialect.request_streams_fallback(self._mav, self.target, self._rates_hz)
             self._streams_asked += 1
         self.expect(packets, now_s)
