@@ -91,6 +91,7 @@ def test_thirty_minutes_of_loss_latency_attack_and_a_lost_parent(tmp_path):
     hostile_total = sum(sum(s.values()) for s in sent)
     assert hostile_total > 10_000 and all(s["replay"] > 0 and s["spoofed_telemetry"] > 0 for s in sent)
     ignored, dropped = bridge["counters"]["ignored"], guidance["signing_dropped"]
+    print(f"hostile sent {sent}; bridge dropped {ignored}; guidance dropped {dropped}")
     assert ignored["unsigned"] > 0 and ignored["bad_signature"] > 0 and ignored["replayed"] > 0
     assert dropped["unsigned"] > 0 and dropped["bad_signature"] > 0 and dropped["replayed"] > 0
     # nothing hostile was flown: every attitude target and command the bridge took is one the guidance sent
