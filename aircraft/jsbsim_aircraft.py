@@ -75,6 +75,15 @@ def _property_node(fdm: FGFDMExec, path: str) -> FGPropertyNode:
     return node
 
 
+def _check_start(**values: float) -> None:
+    """Every start value finite, and the physics rate positive."""
+    for label, value in values.items():
+        if not math.isfinite(value):
+            raise ValueError(f"{label} must be finite, got {value!r}")
+    if not values["physics_hz"] > 0:
+        raise ValueError(f"physics_hz must be positive, got {values['physics_hz']}")
+
+
 class JSBSimAircraft:
     """A JSBSim aircraft flying (airspeed, turn rate or bank angle, altitude) commands.
 
@@ -105,18 +114,8 @@ class JSBSimAircraft:
         home_alt_m: float = DEFAULT_HOME.alt_m,
         envelope: Envelope | None = None,
     ) -> None:
-        for label, value in (
-            ("north_m", north_m),
-            ("east_m", east_m),
-            ("heading_rad", heading_rad),
-            ("airspeed_mps", airspeed_mps),
-            ("altitude_m", altitude_m),
-            ("physics_hz", physics_hz),
-        ):
-            if not math.isfinite(value):
-                raise ValueError(f"{label} must be finite, got {value!r}")
-        if not physics_hz > 0:
-            raise ValueError(f"physics_hz must be positive, got {physics_hz}")
+        _check_start(north_m=north_m, east_m=east_m, heading_rad=heading_rad, airspeed_mps=airspeed_mps,
+                     altitude_m=altitude_m, physics_hz=physics_hz)
         self.name = name
         self.model = model
         self.envelope = envelope if envelope is not None else envelope_for(model)

@@ -147,11 +147,16 @@ def track(
     varpi = (ux * uy_dot - uy * ux_dot) / u_sq
 
     error = wrap_angle(heading_rad - phi)
-    twice_sin = 2.0 * math.sin(error)
-    if abs(twice_sin) < 1e-12 and math.cos(error) < 0.0:
+    return TrackerOutput(speed, _heading_feedback_rps(gains, error) + varpi, phi, varpi, error, (ex, ey))
+
+
+def _heading_feedback_rps(gains: TrackerGains, error_rad: float) -> float:
+    """Theorem 1's heading feedback -k2 sigma(2 sin(theta1 - phi)), rad/s; at an error of
+    exactly pi (an unstable equilibrium of eq. (7)) a saturated right turn, to leave it."""
+    twice_sin = 2.0 * math.sin(error_rad)
+    if abs(twice_sin) < 1e-12 and math.cos(error_rad) < 0.0:
         twice_sin = -2.0  # exactly opposite: leave the unstable equilibrium by a right turn
-    omega = -gains.k2_rps * gains.heading_saturation.scalar(twice_sin) + varpi
-    return TrackerOutput(speed, omega, phi, varpi, error, (ex, ey))
+    return -gains.k2_rps * gains.heading_saturation.scalar(twice_sin)
 
 
 def lyapunov(position_error_m: tuple[float, float], heading_error_rad: float) -> float:
