@@ -137,6 +137,14 @@ def _wait_for_both(
     return bridge.wait(), guide.wait(timeout=60)
 
 
+def _check_exits(bridge_rc: int, guide_rc: int, out_dir: Path) -> None:
+    """Raise RunError for a run that did not fly: the guidance could not, or the bridge failed."""
+    if guide_rc == COULD_NOT_FLY_EXIT_CODE:
+        raise RunError(f"the guidance could not fly the mission: {_last_line(out_dir / 'guidance.log')}")
+    if bridge_rc != 0:
+        raise RunError(f"the bridge exited with code {bridge_rc}; see {out_dir / 'bridge.log'}")
+
+
 def _bridge_flags(
     out_dir: Path, rerun: RerunOutput | bool | None, progress_file: Path | None, mutes: tuple[str, ...],
     link: str | None, faults: tuple[str, ...],
@@ -206,10 +214,7 @@ def run_mission(
                     process.wait()
             raise
     wall_time_s = time.perf_counter() - wall_start
-    if guide_rc == COULD_NOT_FLY_EXIT_CODE:
-        raise RunError(f"the guidance could not fly the mission: {_last_line(out_dir / 'guidance.log')}")
-    if bridge_rc != 0:
-        raise RunError(f"the bridge exited with code {bridge_rc}; see {out_dir / 'bridge.log'}")
+    _check_exits(bridge_rc, guide_rc, out_dir)
     report = summarize(mission, out_dir, wall_time_s=wall_time_s, processes=Processes(bridge_rc, guide_rc))
     return RunResult(report.write(out_dir / "summary.json"), bridge_rc, guide_rc, report)
 
