@@ -3,6 +3,8 @@
 import re
 from pathlib import Path
 
+from sitl.wire.dialect import mavlink
+
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
 
@@ -25,3 +27,25 @@ def quick_mission(tmp_path: Path, duration_s: float) -> Path:
     assert count == 1
     path.write_text(text)
     return path
+
+
+#: A MAVLink 2 signing timestamp, 10 us units since 2015: some day in 2016.
+SIGNING_STAMP = 400_000_000_000
+
+
+def pymavlink_receiver(key, timestamp=SIGNING_STAMP):
+    """A pymavlink parser that checks signatures (what MAVProxy's ``signing setup`` makes)."""
+    mav = mavlink.MAVLink(None)
+    mav.signing.secret_key = key
+    mav.signing.timestamp = timestamp
+    return mav
+
+
+def pymavlink_sender(key, timestamp=SIGNING_STAMP, link_id=2, system_id=255, component_id=190):
+    """A pymavlink encoder that signs what it packs with ``key``."""
+    mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+    mav.signing.secret_key = key
+    mav.signing.sign_outgoing = True
+    mav.signing.timestamp = timestamp
+    mav.signing.link_id = link_id
+    return mav

@@ -5,7 +5,6 @@ ground station with the key verifies."""
 
 import hashlib
 import json
-import select
 import socket
 import stat
 
@@ -19,7 +18,6 @@ from sitl.bridge.loop import Bridge
 from sitl.bridge.modes import Mode
 from sitl.bridge.truth import load_truth
 from sitl.cli import main
-from sitl.guide.links import PymavlinkLink, open_link, plan_connections
 from sitl.guide.scripted import GUIDED, RTL, ScriptedClient, roll_target, set_mode
 from sitl.mission.load import MissionError, load_mission
 from sitl.runs.orchestrate import KEY_NAME, run_mission
@@ -37,33 +35,16 @@ from sitl.wire.signing import (
     wall_stamp,
 )
 
-from helpers import quick_mission, short_mission
+from helpers import SIGNING_STAMP as STAMP
+from helpers import pymavlink_receiver, pymavlink_sender, quick_mission, short_mission
 
 KEY = key_from_passphrase("test-passphrase-0123")
 OTHER_KEY = key_from_passphrase("another-passphrase-99")
-STAMP = 400_000_000_000  # 10 us units since 2015: some day in 2016
 C172 = envelope_for("c172p")
 
 
 def attitude_packet(system_id=3, time_boot_ms=1000):
     return pack(encoder(system_id), mavlink.MAVLink_attitude_message(time_boot_ms, 0.1, -0.2, 0.3, 0.01, 0.02, 0.03))
-
-
-def pymavlink_receiver(key, timestamp=STAMP):
-    """A pymavlink parser that checks signatures (what MAVProxy's ``signing setup`` makes)."""
-    mav = mavlink.MAVLink(None)
-    mav.signing.secret_key = key
-    mav.signing.timestamp = timestamp
-    return mav
-
-
-def pymavlink_sender(key, timestamp=STAMP, link_id=2, system_id=255, component_id=190):
-    mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
-    mav.signing.secret_key = key
-    mav.signing.sign_outgoing = True
-    mav.signing.timestamp = timestamp
-    mav.signing.link_id = link_id
-    return mav
 
 
 # ---- the wire format against pymavlink's -----------------------------------------------
@@ -363,85 +344,3 @@ def test_formation_run_uses_the_mission_s_key_file(tmp_path):
     assert not (out / KEY_NAME).exists()
     counters = json.loads((out / "bridge.json").read_text())["counters"]
     assert counters["packets_verified"] > 0 and counters["ignored"]["unsigned"] == 0
-
-
-# ---- the guidance's links ---------------------------------------------------------------
-
-
-def _position(system_id, x_m, stamp, key=KEY):
-    """A LOCAL_POSITION_NED from ``system_id``, signed with ``key`` at ``stamp`` (None: unsigned)."""
-    packet = pack(encoder(system_id), mavlink.MAVLink_local_position_ned_message(1000, x_m, 0.0, -300.0, 40.0, 0, 0))
-    return packet if stamp is None else Signer(key, now=lambda: stamp).sign(packet)
-
-
-def _spoofing_round(send, receive):
-    """Send a genuine, a spoofed (unsigned), a forged and a replayed LOCAL_POSITION_NED; what came through."""
-    now = wall_stamp()
-    genuine = _position(1, 10.0, now)
-    for data in (genuine, _position(1, 666.0, None), _position(1, 667.0, now + 5, OTHER_KEY), genuine):
-        send(data)
-    return receive()
-
-
-def test_a_signed_udp_link_passes_on_only_the_genuine_position_and_signs_what_it_sends():
-    listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    listener.bind(("127.0.0.1", 0))
-    listener.settimeout(2.0)
-    [spec] = plan_connections([f"udpout:127.0.0.1:{listener.getsockname()[1]}"], ["a"], KEY).links
-    link = open_link(spec, 250, 191)
-    try:
-        link.send(mavlink.MAVLink_heartbeat_message(18, 8, 0, 0, 4, 3).pack(encoder(250, 191)))
-        data, address = listener.recvfrom(65535)
-        [heartbeat] = pymavlink_receiver(KEY, timestamp=wall_stamp()).parse_buffer(data)
-        assert heartbeat.get_signed() and heartbeat.get_srcSystem() == 250
-
-        def receive():
-            messages: list = []
-            for _ in range(20):
-                link.wait(0.1)
-                messages += link.receive()
-            return messages
-
-        messages = _spoofing_round(lambda d: listener.sendto(d, address), receive)
-        assert [(m.get_type(), m.x) for m in messages] == [("LOCAL_POSITION_NED", 10.0)]
-        assert link.signing_dropped == {"unsigned": 1, "bad_signature": 1, "replayed": 1, "garbage": 0}
-    finally:
-        link.close()
-        listener.close()
-
-
-def test_a_signed_pymavlink_link_passes_on_only_the_genuine_position():
-    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    server.bind(("127.0.0.1", 0))
-    server.listen(1)
-    server.settimeout(5.0)
-    [spec] = plan_connections([f"tcp:127.0.0.1:{server.getsockname()[1]}"], ["a"], KEY).links
-    link = open_link(spec, 250, 191)
-    try:
-        assert isinstance(link, PymavlinkLink)
-        connection, _ = server.accept()
-
-        def receive():
-            messages: list = []
-            for _ in range(20):
-                select.select([link], [], [], 0.1)
-                messages += link.receive()
-            return messages
-
-        messages = _spoofing_round(connection.sendall, receive)
-        assert [(m.get_type(), m.x) for m in messages] == [("LOCAL_POSITION_NED", 10.0)]
-        assert link.signing_dropped == {"unsigned": 1, "bad_signature": 1, "replayed": 1, "garbage": 0}
-        connection.close()
-    finally:
-        link.close()
-        server.close()
-
-
-def test_a_plan_without_a_key_signs_nothing():
-    [spec] = plan_connections(["udpout:127.0.0.1:14560"], ["a"]).links
-    assert spec.signing_key is None
-    link = open_link(spec, 250, 191)
-    try:
-        assert link.signing_dropped == {}
-    finally:
-        link.close()
