@@ -1,0 +1,1 @@
+"""Campaigns: many variants of one mission, each a run (docs/campaigns.md)."""
