@@ -87,13 +87,18 @@ class Campaign:
                 found.append(Variant(len(found), sample, {a.key: by_key[a.key] for a in self.axes}))
         return found
 
+    def data_of(self, variant: Variant) -> dict[str, Any]:
+        """The variant's mission as TOML data: the base mission with its keys set; KeyError
+        names a key that names nothing."""
+        data = copy.deepcopy(self.mission_data)
+        for key, value in variant.parameters.items():
+            set_dotted(data, key, value)
+        return data
+
     def mission_of(self, variant: Variant) -> Mission:
         """The variant's mission, validated; MissionError names the variant and its parameters."""
-        data = copy.deepcopy(self.mission_data)
         try:
-            for key, value in variant.parameters.items():
-                set_dotted(data, key, value)
-            return parse_mission(data, self.mission_path)
+            return parse_mission(self.data_of(variant), self.mission_path)
         except MissionError as err:
             raise MissionError(f"{self.path}: run {variant.index} ({variant.describe()}) of {self.mission_path}",
                                err.problems) from None

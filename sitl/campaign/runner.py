@@ -1,0 +1,221 @@
+"""``formation campaign``: every variant of a campaign flown as a Ray task, one row each.
+
+Each run goes through the same pipeline as ``formation run`` (bridge and guidance over
+MAVLink, lockstep): its mission is written to ``OUT/runs/NNNN/mission.toml`` and flown from
+there, without a recording. A run that cannot fly is a row with its reason, not a crash.
+Rows go to ``OUT/results.csv`` and ``OUT/results.parquet`` as runs finish; a run whose
+``row.json`` exists is not flown again, so an interrupted campaign resumes
+(docs/campaigns.md).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import sitl
+from sitl.campaign import toml_out
+from sitl.campaign.spec import Campaign, Variant
+from sitl.mission.load import MissionError, load_mission
+from sitl.runs.orchestrate import MISSION_COPY, RunError, run_mission
+
+RUNS_DIR = "runs"
+ROW_NAME = "row.json"
+RESULTS_CSV = "results.csv"
+RESULTS_PARQUET = "results.parquet"
+#: The figures of a row after the varied parameters, in the tables' column order.
+FIGURES = ("status", "reason", "ok", "converged", "worst_settled_error_m", "worst_final_error_m",
+           "worst_convergence_time_s", "min_stall_margin_mps", "min_separation_m", "setpoints_rejected",
+           "real_time_factor", "wall_time_s")
+RAY_MISSING = "formation campaign needs Ray: pip install 'formation[campaign]'"
+
+
+class RayMissingError(RuntimeError):
+    """Ray (the ``campaign`` extra) is not importable."""
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """rows: one per run, by run index; flown: how many were flown now (the rest were done
+    before); failed: how many rows say the run could not fly."""
+
+    rows: list[dict[str, Any]]
+    flown: int
+    failed: int
+
+
+def run_folder(out_dir: Path, index: int) -> Path:
+    """Run ``index``'s folder: ``OUT/runs/NNNN``."""
+    return out_dir / RUNS_DIR / f"{index:04d}"
+
+
+def figures(summary: dict[str, Any]) -> dict[str, Any]:
+    """A row's summary figures from summary.json: the worst over followers (formation
+    errors in m, convergence time in s, None when a follower never converged), the least
+    airspeed margin to stall over every vehicle (m/s), the attitude targets the bridge
+    ignored (counted by reason in ``mavlink.ignored``)."""
+    vehicles = summary.get("vehicles", [])
+    followers = [v for v in vehicles if v.get("parent") is not None]
+    times = [v.get("convergence_time_s") for v in followers]
+    ignored = summary.get("mavlink", {}).get("ignored")
+    return {
+        "status": "flown", "reason": "",
+        "ok": bool(summary.get("ok")),
+        "converged": bool(summary.get("checks", {}).get("converged")),
+        "worst_settled_error_m": _worst(v.get("formation_error_rms_m") for v in followers),
+        "worst_final_error_m": _worst(v.get("formation_error_final_m") for v in followers),
+        "worst_convergence_time_s": None if None in times else _worst(times),
+        "min_stall_margin_mps": min((v["min_airspeed_mps"] - v["stall_airspeed_mps"] for v in vehicles), default=None),
+        "min_separation_m": summary.get("min_separation_m"),
+        "setpoints_rejected": sum(ignored.values()) if isinstance(ignored, dict) else None,
+        "real_time_factor": summary.get("real_time_factor"),
+        "wall_time_s": summary.get("wall_time_s"),
+    }
+
+
+def _worst(values: Any) -> float | None:
+    known = [float(v) for v in values if v is not None]
+    return max(known) if known else None
+
+
+def _head(campaign: Campaign, variant: Variant) -> dict[str, Any]:
+    return {"run": variant.index, "sample": variant.sample, "seed": campaign.seed, **variant.parameters}
+
+
+def _anchored(campaign: Campaign, data: dict[str, Any]) -> dict[str, Any]:
+    """The mission data with its file paths made absolute, since the copy lives elsewhere."""
+    key_file = data.get("sitl", {}).get("signing_key_file")
+    if isinstance(key_file, str) and key_file.strip():
+        data["sitl"]["signing_key_file"] = str((Path(campaign.mission_path).parent / key_file).resolve())
+    return data
+
+
+def fly_variant(campaign: Campaign, variant: Variant, out_dir: Path) -> dict[str, Any]:
+    """Fly one variant in ``run_folder(out_dir, index)`` and write its row.json; the row."""
+    folder = run_folder(out_dir, variant.index)
+    folder.mkdir(parents=True, exist_ok=True)
+    row = _head(campaign, variant)
+    try:
+        path = toml_out.write(_anchored(campaign, campaign.data_of(variant)), folder / MISSION_COPY)
+        row |= figures(run_mission(load_mission(path), folder, rerun=False).summary)
+    except (RunError, MissionError, KeyError) as err:
+        row |= {f: None for f in FIGURES} | {"status": "failed", "reason": str(err)}
+    partial = folder / (ROW_NAME + ".partial")
+    partial.write_text(json.dumps(row, indent=1) + "\n")
+    partial.replace(folder / ROW_NAME)  # whole or absent: resuming never reads half a row
+    return row
+
+
+def done_rows(out_dir: Path, variants: list[Variant]) -> dict[int, dict[str, Any]]:
+    """The rows of the runs already done, by run index."""
+    found = {}
+    for v in variants:
+        path = run_folder(out_dir, v.index) / ROW_NAME
+        if path.is_file():
+            found[v.index] = json.loads(path.read_text())
+    return found
+
+
+def columns(campaign: Campaign) -> list[str]:
+    """The tables' columns: run, sample, seed, the varied keys (file order), the figures."""
+    return ["run", "sample", "seed", *(a.key for a in campaign.axes), *FIGURES]
+
+
+def write_tables(out_dir: Path, names: list[str], rows: list[dict[str, Any]]) -> None:
+    """Write results.csv and results.parquet (each whole, through a temporary file)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    partial = out_dir / (RESULTS_CSV + ".partial")
+    with partial.open("w", newline="") as file:
+        writer = csv.DictWriter(file, names, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows({k: _cell(r.get(k)) for k in names} for r in rows)
+    partial.replace(out_dir / RESULTS_CSV)
+    arrays = []
+    for name in names:
+        values = [r.get(name) for r in rows]
+        try:
+            arrays.append(pa.array(values))
+        except (pa.ArrowInvalid, pa.ArrowTypeError):  # a grid mixing kinds of value: kept as text
+            arrays.append(pa.array([None if v is None else str(v) for v in values]))
+    partial = out_dir / (RESULTS_PARQUET + ".partial")
+    pq.write_table(pa.Table.from_arrays(arrays, names=names), partial)
+    partial.replace(out_dir / RESULTS_PARQUET)
+
+
+def _cell(value: Any) -> Any:
+    if isinstance(value, float) and math.isnan(value):
+        return "nan"
+    return "" if value is None else value
+
+
+def _import_ray() -> Any:
+    try:
+        import ray
+    except ImportError:
+        raise RayMissingError(RAY_MISSING) from None
+    return ray
+
+
+def _start_ray(ray: Any, address: str | None, workers: int | None) -> bool:
+    """Start Ray quietly: this machine's cores (``workers`` of them) or the cluster at
+    ``address``; True when this call started it (so it is also shut down here)."""
+    if ray.is_initialized():
+        return False
+    # local workers import this copy of the code, whether or not it is installed
+    runtime_env = None if address else {"env_vars": {"PYTHONPATH": str(Path(sitl.__file__).resolve().parents[1])}}
+    ray.init(address=address or None, num_cpus=None if address else workers, include_dashboard=False,
+             logging_level=logging.ERROR, log_to_driver=False, runtime_env=runtime_env)
+    return True
+
+
+def run_campaign(
+    campaign: Campaign,
+    out_dir: Path,
+    address: str | None = None,
+    workers: int | None = None,
+    progress: Callable[[int, int, int], None] | None = None,
+) -> CampaignResult:
+    """Check every variant, then fly those not done yet in ``out_dir`` as Ray tasks.
+
+    address: an existing Ray cluster (None: start one on this machine with ``workers``
+    CPUs, all its cores by default). progress: called with (runs done, total, failed)
+    whenever a run finishes. MissionError before anything flies when a variant cannot be
+    a mission; RayMissingError without Ray.
+    """
+    campaign.check()
+    ray = _import_ray()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    variants = campaign.variants()
+    rows = done_rows(out_dir, variants)
+    names = columns(campaign)
+    todo = [v for v in variants if v.index not in rows]
+    show = progress or (lambda done, total, failed: None)
+    started = _start_ray(ray, address, workers) if todo else False
+    try:
+        task = ray.remote(fly_variant)
+        pending = [task.remote(campaign, v, out_dir.resolve()) for v in todo]
+        show(len(rows), len(variants), _failed(rows))
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for row in ray.get(finished):
+                rows[row["run"]] = row
+            write_tables(out_dir, names, [rows[k] for k in sorted(rows)])
+            show(len(rows), len(variants), _failed(rows))
+    finally:
+        if started:
+            ray.shutdown()
+    if not todo:
+        write_tables(out_dir, names, [rows[k] for k in sorted(rows)])
+    return CampaignResult([rows[k] for k in sorted(rows)], len(todo), _failed(rows))
+
+
+def _failed(rows: dict[int, dict[str, Any]]) -> int:
+    return sum(1 for r in rows.values() if r.get("status") == "failed")
