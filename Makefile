@@ -13,12 +13,12 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plot]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot,campaign]'
 	touch $@ $(VENV)/.installed
 
 # mypy checks the tests too, so the linters need the test and plot extras beside them.
 $(VENV)/.installed-dev: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev,campaign]'
 	touch $@ $(VENV)/.installed-test $(VENV)/.installed
 
 run: $(VENV)/.installed

@@ -1,4 +1,4 @@
-"""The ``formation`` command line: demo, validate, sitl, guide, run, plot."""
+"""The ``formation`` command line: demo, validate, sitl, guide, run, plot, campaign."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from sitl.bridge.clock import Clock
+from sitl.campaign.command import add_campaign_parser
 from sitl.wire.udp import write_port_file
 
 
@@ -368,6 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by formation run")
     plot.add_argument("--out", help="folder for the PNG files (default RUN_DIR/figures)")
     plot.set_defaults(handler=_plot)
+    add_campaign_parser(sub)
     _add_signing_flags({"sitl": sitl, "guide": guide, "run": run})
     return parser
 

@@ -1,0 +1,99 @@
+"""``formation campaign CAMPAIGN.toml``: fly a campaign's variants on Ray (docs/campaigns.md).
+
+Progress goes to stderr on one line (runs done of the total, failing, the time left at
+the pace so far); a short table of the rows follows at the end. Exit 0 when every run
+flew (a run that flew but failed its checks is a row like any other), 1 when some could
+not fly, 2 for a bad campaign file or without Ray.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+#: Rows shown in the closing table; the rest are in results.csv.
+SHOWN_ROWS = 20
+
+
+def add_campaign_parser(sub: Any) -> None:
+    """The ``campaign`` subcommand on ``sub`` (the parser's subparsers)."""
+    parser = sub.add_parser("campaign", help="fly every variant of a campaign file on Ray (needs the 'campaign' "
+                            "extra): results.csv and results.parquet")
+    parser.add_argument("campaign", help="campaign TOML file (docs/campaigns.md)")
+    parser.add_argument("--out", help="campaign folder (default runs/CAMPAIGN_NAME); runs done there are skipped")
+    parser.add_argument("--address", help="an existing Ray cluster's address (default: start Ray on this machine)")
+    parser.add_argument("--workers", type=_positive, help="runs at once on this machine (default: its cores)")
+    parser.set_defaults(handler=campaign_command)
+
+
+def _positive(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, got {text!r}")
+    return int(text)
+
+
+class ProgressLine:
+    """Runs done of the total, failing and the time left, on one line of stderr (rewritten
+    in place on a terminal, a line per update otherwise)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.start_s = time.monotonic()
+        self.first_done: int | None = None
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, done: int, total: int, failed: int) -> None:
+        if self.first_done is None:
+            self.first_done, self.start_s = done, time.monotonic()  # runs done before do not set the pace
+        flown = done - self.first_done
+        left = f", {(time.monotonic() - self.start_s) / flown * (total - done):.0f} s left" if flown else ""
+        line = f"campaign {self.name}: {done}/{total} runs done, {failed} failing{left}"
+        print(("\r" + line) if self.tty else line, end="" if self.tty else "\n", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.tty:
+            print(file=sys.stderr)
+
+
+def _number(value: Any) -> str:
+    if value is None or value == "":
+        return "-"
+    return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+
+def table(rows: list[dict[str, Any]], keys: list[str]) -> str:
+    """The first :data:`SHOWN_ROWS` rows: run, the varied keys and the main figures."""
+    names = ["run", *keys, "status", "ok", "worst_settled_error_m", "worst_convergence_time_s",
+             "min_stall_margin_mps", "min_separation_m"]
+    cells = [names] + [[_number(r.get(n)) for n in names] for r in rows[:SHOWN_ROWS]]
+    widths = [max(len(c[i]) for c in cells) for i in range(len(names))]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in cells]
+    if len(rows) > SHOWN_ROWS:
+        lines.append(f"... and {len(rows) - SHOWN_ROWS} more rows")
+    return "\n".join(lines)
+
+
+def campaign_command(args: argparse.Namespace) -> int:
+    """Run ``formation campaign``; MissionError (a bad file or variant) is left to the caller."""
+    from sitl.campaign.runner import RESULTS_CSV, RESULTS_PARQUET, RayMissingError, run_campaign
+    from sitl.campaign.spec import load_campaign
+
+    campaign = load_campaign(args.campaign)
+    out_dir = Path(args.out) if args.out else Path("runs") / campaign.name
+    bar = ProgressLine(campaign.name)
+    try:
+        result = run_campaign(campaign, out_dir, address=args.address, workers=args.workers, progress=bar)
+    except RayMissingError as err:
+        print(str(err), file=sys.stderr)
+        return 2
+    finally:
+        bar.close()
+    print(table(result.rows, [a.key for a in campaign.axes]))
+    ok = sum(1 for r in result.rows if r.get("ok"))
+    print(f"{len(result.rows)} runs ({result.flown} flown now): {ok} passed every check, "
+          f"{len(result.rows) - ok - result.failed} flew and failed one, {result.failed} could not fly")
+    print(f"results: {out_dir / RESULTS_CSV}, {out_dir / RESULTS_PARQUET}")
+    return 0 if result.failed == 0 else 1
