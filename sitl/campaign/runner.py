@@ -105,7 +105,7 @@ def fly_variant(campaign: Campaign, variant: Variant, out_dir: Path) -> dict[str
         path = toml_out.write(_anchored(campaign, campaign.data_of(variant)), folder / MISSION_COPY)
         row |= figures(run_mission(load_mission(path), folder, rerun=False).summary)
     except (RunError, MissionError, KeyError) as err:
-        row |= {f: None for f in FIGURES} | {"status": "failed", "reason": str(err)}
+        row |= dict.fromkeys(FIGURES) | {"status": "failed", "reason": str(err)}
     partial = folder / (ROW_NAME + ".partial")
     partial.write_text(json.dumps(row, indent=1) + "\n")
     partial.replace(folder / ROW_NAME)  # whole or absent: resuming never reads half a row
