@@ -1,0 +1,218 @@
+"""Campaigns flown on local Ray (sitl/campaign/runner.py, docs/campaigns.md): eight runs of a
+two-unicycle mission end to end over MAVLink with two workers, one row per run with the
+parameters its variant says; a second command flies nothing and gives the same table; an
+interrupted campaign flies only the runs it lacks; a variant that cannot be a mission is
+refused before anything flies; a run that cannot fly is a row; without Ray, a clear message."""
+
+import csv
+import json
+import sys
+import tomllib
+
+import pyarrow.parquet as pq
+import pytest
+
+from sitl.campaign import runner
+from sitl.campaign.runner import ROW_NAME, figures, fly_variant, run_campaign, run_folder
+from sitl.campaign.spec import load_campaign
+from sitl.cli import main
+from sitl.mission.load import MissionError
+from sitl.runs.orchestrate import RunError
+
+# PAIR of tests/test_recovery.py, 20 s long: the wingman 5 m behind a straight-flying leader
+PAIR = """\
+[mission]
+name = "pair"
+duration_s = 20.0
+tolerance_m = 0.5
+
+[rates]
+physics_hz = 100.0
+guidance_hz = 10.0
+
+[gains]
+k1_mps = 1.5
+k2_rps = 0.5
+length_scale_m = 1.0
+
+[leader]
+name = "lead"
+
+[[leader.segments]]
+duration_s = 20.0
+airspeed_mps = 2.0
+
+[[vehicles]]
+name = "lead"
+aircraft = "unicycle"
+north_m = 100.0
+airspeed_mps = 2.0
+
+[[vehicles]]
+name = "wing"
+aircraft = "unicycle"
+parent = "lead"
+offset_m = [-5.0, 0.0]
+north_m = 95.0
+airspeed_mps = 2.0
+"""
+
+CAMPAIGN = """\
+[campaign]
+mission = "pair.toml"
+seed = 11
+samples = 4
+
+[[vary]]
+key = "gains.k1_mps"
+values = [{k1}]
+
+[[vary]]
+key = "vehicles.wing.north_m"
+uniform = [90.0, 99.0]
+"""
+KEYS = ["gains.k1_mps", "vehicles.wing.north_m"]
+
+
+def write_campaign(folder, k1="1.0, 2.0"):
+    (folder / "pair.toml").write_text(PAIR)
+    path = folder / "c.toml"
+    path.write_text(CAMPAIGN.format(k1=k1))
+    return path
+
+
+def table_rows(out):
+    with (out / "results.csv").open() as file:
+        return list(csv.DictReader(file))
+
+
+def without_clock(rows):
+    """The rows without what the wall clock sets: a lockstep run repeats everything else."""
+    return [{k: v for k, v in r.items() if k not in ("real_time_factor", "wall_time_s")} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("campaign")
+    path = write_campaign(folder)
+    out = folder / "out"
+    seen = []
+    result = run_campaign(load_campaign(path), out, workers=2, progress=lambda *a: seen.append(a))
+    return path, out, result, seen
+
+
+@pytest.mark.sitl
+def test_eight_runs_fly_on_two_workers_with_the_parameters_their_variants_say(flown):
+    path, out, result, seen = flown
+    variants = load_campaign(path).variants()
+    assert len(variants) == 8 and result.flown == 8 and result.failed == 0
+    assert [r["run"] for r in result.rows] == list(range(8))
+    for row, variant in zip(result.rows, variants, strict=True):
+        assert {k: row[k] for k in KEYS} == variant.parameters
+        assert (row["sample"], row["seed"], row["status"]) == (variant.sample, 11, "flown")
+        # the run flew the mission its folder holds, with the variant's values in it
+        mission = tomllib.loads((run_folder(out, variant.index) / "mission.toml").read_text())
+        assert mission["gains"]["k1_mps"] == variant.parameters["gains.k1_mps"]
+        assert mission["vehicles"][1]["north_m"] == variant.parameters["vehicles.wing.north_m"]
+        summary = json.loads((run_folder(out, variant.index) / "summary.json").read_text())
+        assert row == {**row, **figures(summary)}
+        assert not (run_folder(out, variant.index) / "run.rrd").exists()
+    # the wingman starts 1-10 m short of its slot and closes it: every run converges (PAIR's test)
+    assert all(r["ok"] and r["converged"] for r in result.rows)
+    assert seen[0] == (0, 8, 0) and seen[-1] == (8, 8, 0) and len(seen) == 9
+
+
+@pytest.mark.sitl
+def test_results_csv_and_parquet_hold_the_same_rows(flown):
+    _, out, result, _ = flown
+    parquet = pq.read_table(out / "results.parquet").to_pylist()
+    assert parquet == result.rows
+    csv_rows = table_rows(out)
+    assert list(csv_rows[0]) == runner.columns(load_campaign(flown[0]))
+    for text, row in zip(csv_rows, result.rows, strict=True):
+        assert float(text["vehicles.wing.north_m"]) == row["vehicles.wing.north_m"]  # repr round-trips
+        assert float(text["worst_settled_error_m"]) == row["worst_settled_error_m"]
+
+
+@pytest.mark.sitl
+def test_the_same_command_again_flies_nothing_and_gives_the_same_table(flown, capsys):
+    path, out, _, _ = flown
+    before = table_rows(out)
+    mtimes = {p: p.stat().st_mtime_ns for p in out.glob(f"runs/*/{ROW_NAME}")}
+    assert len(mtimes) == 8
+    assert main(["campaign", str(path), "--out", str(out), "--workers", "2"]) == 0
+    printed = capsys.readouterr()
+    assert "8 runs (0 flown now): 8 passed every check" in printed.out
+    assert "campaign c: 8/8 runs done, 0 failing" in printed.err
+    assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes
+    assert table_rows(out) == before
+
+
+@pytest.mark.sitl
+def test_an_interrupted_campaign_flies_only_the_runs_it_lacks(flown):
+    path, out, result, _ = flown
+    # an interruption leaves runs without their row (never half of one: it is written whole)
+    for index in (2, 5):
+        (run_folder(out, index) / ROW_NAME).unlink()
+    kept = {p: p.stat().st_mtime_ns for p in out.glob(f"runs/*/{ROW_NAME}")}
+    again = run_campaign(load_campaign(path), out, workers=2)
+    assert again.flown == 2
+    assert {p: p.stat().st_mtime_ns for p in kept} == kept
+    assert without_clock(again.rows) == without_clock(result.rows)  # lockstep: the same runs again
+
+
+def test_a_variant_that_cannot_be_a_mission_is_refused_before_anything_flies(tmp_path, capsys):
+    path = write_campaign(tmp_path, k1="1.0, -2.0")
+    out = tmp_path / "out"
+    with pytest.raises(MissionError, match=r"run 4 \(gains.k1_mps=-2, vehicles.wing.north_m=9\d\.\d+\)"):
+        run_campaign(load_campaign(path), out)
+    assert not out.exists()
+    assert main(["campaign", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "c.toml: run 4" in err and "gains.k1_mps: expected a positive number, got -2" in err
+    assert not out.exists()
+
+
+def test_a_bad_campaign_file_is_told_with_its_key(tmp_path, capsys):
+    path = write_campaign(tmp_path)
+    path.write_text(path.read_text().replace("uniform = [90.0, 99.0]", "uniform = [99.0, 90.0]"))
+    assert main(["campaign", str(path)]) == 2
+    assert "vary[1].uniform: expected low < high" in capsys.readouterr().err
+
+
+def test_without_ray_the_command_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray now raises ImportError
+    path = write_campaign(tmp_path)
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err.strip() == "formation campaign needs Ray: pip install 'formation[campaign]'"
+    assert not list((tmp_path / "out").glob("runs/*"))
+
+
+def test_a_run_that_cannot_fly_is_a_row_with_its_reason(tmp_path, monkeypatch):
+    campaign = load_campaign(write_campaign(tmp_path))
+    variant = campaign.variants()[3]
+
+    def fails(*args, **kwargs):
+        raise RunError("the bridge exited with code 1; see bridge.log")
+
+    monkeypatch.setattr(runner, "run_mission", fails)
+    row = fly_variant(campaign, variant, tmp_path / "out")
+    assert row["status"] == "failed" and row["reason"] == "the bridge exited with code 1; see bridge.log"
+    assert row["ok"] is None and row["run"] == 3 and row["gains.k1_mps"] == 1.0
+    assert json.loads((run_folder(tmp_path / "out", 3) / ROW_NAME).read_text()) == row
+
+
+def test_figures_take_the_worst_follower_and_the_least_stall_margin():
+    def vehicle(parent, rms, final, time_s, v_min, v_stall):
+        return {"parent": parent, "formation_error_rms_m": rms, "formation_error_final_m": final,
+                "convergence_time_s": time_s, "min_airspeed_mps": v_min, "stall_airspeed_mps": v_stall}
+
+    summary = {"ok": False, "checks": {"converged": False}, "min_separation_m": 12.5, "real_time_factor": 3.0,
+               "wall_time_s": 7.0, "mavlink": {"ignored": {"garbage": 2, "unsigned": 3}},
+               "vehicles": [vehicle(None, None, None, None, 20.0, 15.0), vehicle("a", 1.0, 4.0, 30.0, 18.0, 15.0),
+                            vehicle("a", 2.0, 3.0, None, 25.0, 15.0)]}
+    got = figures(summary)
+    assert (got["worst_settled_error_m"], got["worst_final_error_m"]) == (2.0, 4.0)
+    assert got["worst_convergence_time_s"] is None  # a follower that never converged
+    assert got["min_stall_margin_mps"] == 3.0 and got["setpoints_rejected"] == 5
+    assert (got["ok"], got["converged"], got["min_separation_m"]) == (False, False, 12.5)
