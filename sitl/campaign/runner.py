@@ -14,6 +14,7 @@ import csv
 import json
 import logging
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -170,7 +171,8 @@ def _start_ray(ray: Any, address: str | None, workers: int | None) -> bool:
     if ray.is_initialized():
         return False
     # local workers import this copy of the code, whether or not it is installed
-    runtime_env = None if address else {"env_vars": {"PYTHONPATH": str(Path(sitl.__file__).resolve().parents[1])}}
+    paths = [str(Path(sitl.__file__).resolve().parents[1]), *filter(None, [os.environ.get("PYTHONPATH")])]
+    runtime_env = None if address else {"env_vars": {"PYTHONPATH": os.pathsep.join(paths)}}
     ray.init(address=address or None, num_cpus=None if address else workers, include_dashboard=False,
              logging_level=logging.ERROR, log_to_driver=False, runtime_env=runtime_env)
     return True
