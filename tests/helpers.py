@@ -49,3 +49,45 @@ def pymavlink_sender(key, timestamp=SIGNING_STAMP, link_id=2, system_id=255, com
     mav.signing.timestamp = timestamp
     mav.signing.link_id = link_id
     return mav
+
+
+#: Two unicycles flying north at 2 m/s, the wingman 5 m behind the leader, starting in its
+#: slot (a straight leader's adjoint orbit is the slot, eq. (19)), for ``{duration_s}``
+#: seconds. k1 = 1.5 m/s closes a gap of tens of metres within a minute, and keeps
+#: v0 - k1 > 0 (Theorem 1's condition).
+UNICYCLE_PAIR = """\
+[mission]
+name = "pair"
+duration_s = {duration_s}
+tolerance_m = 0.5
+
+[rates]
+physics_hz = 100.0
+guidance_hz = 10.0
+
+[gains]
+k1_mps = 1.5
+k2_rps = 0.5
+length_scale_m = 1.0
+
+[leader]
+name = "lead"
+
+[[leader.segments]]
+duration_s = {duration_s}
+airspeed_mps = 2.0
+
+[[vehicles]]
+name = "lead"
+aircraft = "unicycle"
+north_m = 100.0
+airspeed_mps = 2.0
+
+[[vehicles]]
+name = "wing"
+aircraft = "unicycle"
+parent = "lead"
+offset_m = [-5.0, 0.0]
+north_m = 95.0
+airspeed_mps = 2.0
+"""

@@ -19,43 +19,10 @@ from sitl.cli import main
 from sitl.mission.load import MissionError
 from sitl.runs.orchestrate import RunError
 
-# PAIR of tests/test_recovery.py, 20 s long: the wingman 5 m behind a straight-flying leader
-PAIR = """\
-[mission]
-name = "pair"
-duration_s = 20.0
-tolerance_m = 0.5
+from helpers import UNICYCLE_PAIR
 
-[rates]
-physics_hz = 100.0
-guidance_hz = 10.0
-
-[gains]
-k1_mps = 1.5
-k2_rps = 0.5
-length_scale_m = 1.0
-
-[leader]
-name = "lead"
-
-[[leader.segments]]
-duration_s = 20.0
-airspeed_mps = 2.0
-
-[[vehicles]]
-name = "lead"
-aircraft = "unicycle"
-north_m = 100.0
-airspeed_mps = 2.0
-
-[[vehicles]]
-name = "wing"
-aircraft = "unicycle"
-parent = "lead"
-offset_m = [-5.0, 0.0]
-north_m = 95.0
-airspeed_mps = 2.0
-"""
+# the wingman 5 m behind a straight-flying leader, 20 s long
+PAIR = UNICYCLE_PAIR.format(duration_s=20.0)
 
 CAMPAIGN = """\
 [campaign]

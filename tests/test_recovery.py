@@ -13,45 +13,9 @@ from sitl.mission.load import load_mission
 from sitl.runs.recovery import faults_from_events
 from sitl.runs.tracks import member_tracks, target_distances
 
-#: Two unicycles flying north at 2 m/s, the wingman 5 m behind the leader, starting in its
-#: slot (a straight leader's adjoint orbit is the slot, eq. (19)). k1 = 1.5 m/s closes a gap
-#: of tens of metres within the run, and keeps v0 - k1 > 0 (Theorem 1's condition).
-PAIR = """\
-[mission]
-name = "pair"
-duration_s = 60.0
-tolerance_m = 0.5
+from helpers import UNICYCLE_PAIR
 
-[rates]
-physics_hz = 100.0
-guidance_hz = 10.0
-
-[gains]
-k1_mps = 1.5
-k2_rps = 0.5
-length_scale_m = 1.0
-
-[leader]
-name = "lead"
-
-[[leader.segments]]
-duration_s = 60.0
-airspeed_mps = 2.0
-
-[[vehicles]]
-name = "lead"
-aircraft = "unicycle"
-north_m = 100.0
-airspeed_mps = 2.0
-
-[[vehicles]]
-name = "wing"
-aircraft = "unicycle"
-parent = "lead"
-offset_m = [-5.0, 0.0]
-north_m = 95.0
-airspeed_mps = 2.0
-"""
+PAIR = UNICYCLE_PAIR.format(duration_s=60.0)
 
 
 def test_faults_pair_their_start_and_end_events_in_start_order():
