@@ -265,10 +265,10 @@ def test_a_bridge_under_attack_flies_on_and_counts_the_garbage(tmp_path):
 
 @pytest.mark.sitl
 def test_what_a_bridge_without_a_key_acts_on(tmp_path):
-    # mode changes and parameters are taken from anyone, as ArduPlane takes them; once the
-    # peer's mode changes leave no aircraft in GUIDED, control is free and its lockstep
-    # answers or commands may take it (how often depends on the race between the two
-    # peers' datagrams, so only the bridge's survival and the mode changes are asserted)
+    # without a key, mode changes and parameters are taken from anyone, as ArduPlane takes
+    # them, and a peer that selects GUIDED holds the aircraft (sitl/bridge/control.py): what
+    # signing stops. How often the peer's selection wins the race with the ground station's
+    # depends on timing, so only the bridge's survival and the mode changes are asserted
     result, sent, _ = run_bridge_under_attack(tmp_path, duration_s=10.0, per_tick=5, lockstep_timeout_s=0.2)
     counters = result.counters
     assert result.ticks == 200
