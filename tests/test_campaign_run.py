@@ -110,7 +110,7 @@ def test_the_same_command_again_flies_nothing_and_gives_the_same_table(flown, ca
     assert main(["campaign", str(path), "--out", str(out), "--workers", "2"]) == 0
     printed = capsys.readouterr()
     assert "8 runs (0 flown now): 8 passed every check" in printed.out
-    assert "campaign c: 8/8 runs done, 0 failing" in printed.err
+    assert printed.err.endswith("8/8 runs, 0 failing, done\n")
     assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes
     assert table_rows(out) == before
 
@@ -183,3 +183,43 @@ def test_figures_take_the_worst_follower_and_the_least_stall_margin():
     assert got["worst_convergence_time_s"] is None  # a follower that never converged
     assert got["min_stall_margin_mps"] == 3.0 and got["setpoints_rejected"] == 5
     assert (got["ok"], got["converged"], got["min_separation_m"]) == (False, False, 12.5)
+
+
+def test_a_run_that_fails_unforeseen_is_a_row_and_its_traceback_is_kept(tmp_path, monkeypatch):
+    campaign = load_campaign(write_campaign(tmp_path))
+
+    def breaks(*args, **kwargs):
+        raise ValueError("no such figure")
+
+    monkeypatch.setattr(runner, "run_mission", breaks)
+    row = fly_variant(campaign, campaign.variants()[1], tmp_path / "out")
+    folder = run_folder(tmp_path / "out", 1)
+    assert row["status"] == "failed" and row["reason"].startswith("unexpected ValueError: no such figure")
+    assert str(folder / runner.ERROR_NAME) in row["reason"]
+    assert "raise ValueError" in (folder / runner.ERROR_NAME).read_text()
+    assert json.loads((folder / ROW_NAME).read_text()) == row
+
+
+def test_a_task_that_dies_is_a_failed_row_flown_again_on_resuming(tmp_path):
+    campaign = load_campaign(write_campaign(tmp_path))
+    variant = campaign.variants()[2]
+
+    class DeadWorker:
+        def get(self, ref):
+            raise RuntimeError("the worker died")
+
+    row = runner._row_of_task(DeadWorker(), object(), campaign, variant)
+    assert row["status"] == "failed" and row["reason"] == "its Ray task failed: RuntimeError: the worker died"
+    assert row["run"] == 2 and row["gains.k1_mps"] == variant.parameters["gains.k1_mps"]
+    assert runner.done_rows(tmp_path / "out", [variant]) == {}  # no row.json: resuming flies it
+
+
+@pytest.mark.sitl
+def test_a_campaign_that_asks_keeps_each_runs_recording(tmp_path):
+    path = write_campaign(tmp_path, k1="1.0")
+    path.write_text(path.read_text().replace("samples = 4\n", "samples = 1\nkeep_rrd = true\n"))
+    campaign = load_campaign(path)
+    row = fly_variant(campaign, campaign.variants()[0], tmp_path / "out")
+    assert row["status"] == "flown" and row["ok"]
+    recording = run_folder(tmp_path / "out", 0) / "run.rrd"
+    assert recording.is_file() and recording.stat().st_size > 0

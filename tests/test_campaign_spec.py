@@ -5,6 +5,7 @@ fly named with its parameters."""
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sitl.campaign.spec import load_campaign, set_dotted
@@ -114,7 +115,7 @@ def test_a_variant_that_cannot_fly_is_named_with_its_parameters(tmp_path):
 
 @pytest.mark.parametrize(("body", "key", "why"), [
     ('\n[[vary]]\nkey = "gains.k1_mps"\nvalues = [1.0]\nuniform = [0.0, 1.0]\n', "vary[0]",
-     "expected exactly one of values, uniform, normal"),
+     "expected exactly one of values, uniform, normal, disc"),
     ('\n[[vary]]\nkey = "gains.k1_mps"\nuniform = [2.0, 1.0]\n', "vary[0].uniform", "expected low < high"),
     ('\n[[vary]]\nkey = "gains.k1_mps"\nnormal = [2.0, 0.0]\n', "vary[0].normal",
      "expected a positive standard deviation"),
@@ -122,12 +123,70 @@ def test_a_variant_that_cannot_fly_is_named_with_its_parameters(tmp_path):
     ('\n[[vary]]\nkey = "gains.k1_mps"\nvalues = [1.0]\n\n[[vary]]\nkey = "gains.k1_mps"\nvalues = [2.0]\n',
      "vary[1].key", "is varied twice"),
     ('\n[[vary]]\nvalue = [1.0]\n', "vary[0].value", "unknown key"),
+    ('\n[[vary]]\nkeys = ["wind.north_mps"]\ndisc = [0.0, 1.0]\n', "vary[0].keys",
+     "expected two different mission keys"),
+    ('\n[[vary]]\nkeys = ["wind.north_mps", "wind.east_mps"]\ndisc = [2.0, 1.0]\n', "vary[0].disc",
+     "expected radii 0 <= low < high"),
+    ('\n[[vary]]\nkeys = ["wind.north_mps", "wind.east_mps"]\ndisc = [0.0, 1.0]\ncentre = [1.0]\n',
+     "vary[0].centre", "expected two finite numbers"),
+    ('\n[[vary]]\nkeys = ["wind.north_mps", "wind.east_mps"]\ndisc = [0.0, 1.0]\nspread = "volume"\n',
+     "vary[0].spread", "expected one of 'area', 'radius'"),
+    ('\n[[vary]]\nkey = "wind.north_mps"\nuniform = [0.0, 1.0]\ncentre = [1.0, 2.0]\n', "vary[0].centre",
+     "belongs to a disc draw"),
+    (('\n[[vary]]\nkey = "wind.north_mps"\nvalues = [1.0]\n\n[[vary]]\nkeys = ["wind.east_mps", '
+      '"wind.north_mps"]\ndisc = [0.0, 1.0]\n'), "vary[1].key", "is varied twice"),
+    ('\n[[vary]]\nkey = "wind.north_mps"\nkeys = ["wind.north_mps", "wind.east_mps"]\ndisc = [0.0, 1.0]\n',
+     "vary[0].key", "a disc draw names its two keys in keys"),
+    ('\n[campaign.x]\n', "campaign.x", "unknown key"),
 ])
 def test_every_campaign_mistake_names_its_key(tmp_path, body, key, why):
     with pytest.raises(MissionError) as info:
         load_campaign(write(tmp_path, body))
     assert any(k == key and why in w for k, w in info.value.problems), info.value.problems
     assert info.value.path == str(tmp_path / "c.toml")
+
+
+DISC = """
+[[vary]]
+keys = ["vehicles.left.north_m", "vehicles.left.east_m"]
+disc = [100.0, 500.0]
+centre = [-60.0, -60.0]
+spread = "{spread}"
+"""
+
+
+def test_a_disc_draw_sets_two_keys_to_a_point_of_the_annulus(tmp_path):
+    variants = load_campaign(write(tmp_path, DISC.format(spread="area"), samples=4000)).variants()
+    points = np.array([[v.parameters["vehicles.left.north_m"], v.parameters["vehicles.left.east_m"]]
+                       for v in variants])
+    assert list(variants[0].parameters) == ["vehicles.left.north_m", "vehicles.left.east_m"]
+    r = np.hypot(points[:, 0] + 60.0, points[:, 1] + 60.0)
+    assert r.min() >= 100.0 and r.max() <= 500.0
+    # evenly over the area: P(r < r_m) = (r_m^2 - 100^2) / (500^2 - 100^2) = 1/2 at r_m = 360.6 m;
+    # the fraction's standard error over 4000 draws is 0.5 / sqrt(4000) = 0.008 (4 of them: 0.032)
+    assert abs(np.mean(r < np.sqrt((500.0**2 + 100.0**2) / 2)) - 0.5) < 0.032
+    # every direction alike: each quadrant about the centre holds a quarter (4 standard errors: 0.027)
+    quadrant = (points[:, 0] > -60.0) * 2 + (points[:, 1] > -60.0)
+    assert all(abs(np.mean(quadrant == q) - 0.25) < 0.027 for q in range(4))
+
+
+def test_a_disc_spread_in_radius_puts_half_the_points_inside_the_mid_radius(tmp_path):
+    variants = load_campaign(write(tmp_path, DISC.format(spread="radius"), samples=4000)).variants()
+    r = np.hypot(*np.array([[v.parameters["vehicles.left.north_m"] + 60.0,
+                             v.parameters["vehicles.left.east_m"] + 60.0] for v in variants]).T)
+    assert abs(np.mean(r < 300.0) - 0.5) < 0.032  # uniform radius: the median is the mid radius
+
+
+def test_how_runs_are_flown_is_read_with_the_mavlink_path_the_default(tmp_path):
+    assert load_campaign(write(tmp_path, GRID_AND_DRAWS)).transport == "mavlink"
+    assert not load_campaign(write(tmp_path, GRID_AND_DRAWS)).keep_rrd
+    path = write(tmp_path, GRID_AND_DRAWS)
+    path.write_text(path.read_text().replace("[campaign]\n", '[campaign]\ntransport = "in_process"\nkeep_rrd = true\n'))
+    campaign = load_campaign(path)
+    assert (campaign.transport, campaign.keep_rrd) == ("in_process", True)
+    path.write_text(path.read_text().replace('"in_process"', '"pigeon"'))
+    with pytest.raises(MissionError, match=r"campaign\.transport: expected one of 'mavlink', 'in_process'"):
+        load_campaign(path)
 
 
 def test_a_campaign_needs_its_table_and_a_readable_mission(tmp_path):

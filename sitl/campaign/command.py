@@ -1,7 +1,7 @@
 """``formation campaign CAMPAIGN.toml``: fly a campaign's variants on Ray (docs/campaigns.md).
 
-Progress goes to stderr on one line (runs done of the total, failing, the time left at
-the pace so far); a short table of the rows follows at the end. Exit 0 when every run
+Progress goes to stderr (:mod:`sitl.campaign.progress`: runs done of the total, failing,
+the time left at the pace so far); a short table of the rows follows at the end. Exit 0 when every run
 flew (a run that flew but failed its checks is a row like any other), 1 when some could
 not fly, 2 for a bad campaign file or without Ray.
 """
@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -35,29 +34,6 @@ def _positive(text: str) -> int:
     return int(text)
 
 
-class ProgressLine:
-    """Runs done of the total, failing and the time left, on one line of stderr (rewritten
-    in place on a terminal, a line per update otherwise)."""
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-        self.start_s = time.monotonic()
-        self.first_done: int | None = None
-        self.tty = sys.stderr.isatty()
-
-    def __call__(self, done: int, total: int, failed: int) -> None:
-        if self.first_done is None:
-            self.first_done, self.start_s = done, time.monotonic()  # runs done before do not set the pace
-        flown = done - self.first_done
-        left = f", {(time.monotonic() - self.start_s) / flown * (total - done):.0f} s left" if flown else ""
-        line = f"campaign {self.name}: {done}/{total} runs done, {failed} failing{left}"
-        print(("\r" + line) if self.tty else line, end="" if self.tty else "\n", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.tty:
-            print(file=sys.stderr)
-
-
 def _number(value: Any) -> str:
     if value is None or value == "":
         return "-"
@@ -78,12 +54,13 @@ def table(rows: list[dict[str, Any]], keys: list[str]) -> str:
 
 def campaign_command(args: argparse.Namespace) -> int:
     """Run ``formation campaign``; MissionError (a bad file or variant) is left to the caller."""
+    from sitl.campaign.progress import CampaignProgress
     from sitl.campaign.runner import RESULTS_CSV, RESULTS_PARQUET, RayMissingError, run_campaign
     from sitl.campaign.spec import load_campaign
 
     campaign = load_campaign(args.campaign)
     out_dir = Path(args.out) if args.out else Path("runs") / campaign.name
-    bar = ProgressLine(campaign.name)
+    bar = CampaignProgress(campaign.name)
     try:
         result = run_campaign(campaign, out_dir, address=args.address, workers=args.workers, progress=bar)
     except RayMissingError as err:
@@ -91,7 +68,7 @@ def campaign_command(args: argparse.Namespace) -> int:
         return 2
     finally:
         bar.close()
-    print(table(result.rows, [a.key for a in campaign.axes]))
+    print(table(result.rows, campaign.keys))
     ok = sum(1 for r in result.rows if r.get("ok"))
     print(f"{len(result.rows)} runs ({result.flown} flown now): {ok} passed every check, "
           f"{len(result.rows) - ok - result.failed} flew and failed one, {result.failed} could not fly")

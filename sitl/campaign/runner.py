@@ -15,6 +15,7 @@ import json
 import logging
 import math
 import os
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +29,8 @@ from sitl.runs.orchestrate import MISSION_COPY, RunError, run_mission
 
 RUNS_DIR = "runs"
 ROW_NAME = "row.json"
+#: The traceback of a run that failed in a way no check foresaw.
+ERROR_NAME = "error.txt"
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 #: The figures of a row after the varied parameters, in the tables' column order.
@@ -80,6 +83,11 @@ def figures(summary: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def failed_figures(reason: str) -> dict[str, Any]:
+    """A row's figures for a run that could not fly: none, and why."""
+    return dict.fromkeys(FIGURES) | {"status": "failed", "reason": reason}
+
+
 def _worst(values: Any) -> float | None:
     known = [float(v) for v in values if v is not None]
     return max(known) if known else None
@@ -104,9 +112,12 @@ def fly_variant(campaign: Campaign, variant: Variant, out_dir: Path) -> dict[str
     row = _head(campaign, variant)
     try:
         path = toml_out.write(_anchored(campaign, campaign.data_of(variant)), folder / MISSION_COPY)
-        row |= figures(run_mission(load_mission(path), folder, rerun=False).summary)
+        row |= figures(run_mission(load_mission(path), folder, rerun=campaign.keep_rrd).summary)
     except (RunError, MissionError, KeyError) as err:
-        row |= dict.fromkeys(FIGURES) | {"status": "failed", "reason": str(err)}
+        row |= failed_figures(str(err))
+    except Exception as err:  # one run's surprise is its row, not the campaign's end
+        (folder / ERROR_NAME).write_text(traceback.format_exc())
+        row |= failed_figures(f"unexpected {type(err).__name__}: {err} (traceback in {folder / ERROR_NAME})")
     partial = folder / (ROW_NAME + ".partial")
     partial.write_text(json.dumps(row, indent=1) + "\n")
     partial.replace(folder / ROW_NAME)  # whole or absent: resuming never reads half a row
@@ -125,7 +136,7 @@ def done_rows(out_dir: Path, variants: list[Variant]) -> dict[int, dict[str, Any
 
 def columns(campaign: Campaign) -> list[str]:
     """The tables' columns: run, sample, seed, the varied keys (file order), the figures."""
-    return ["run", "sample", "seed", *(a.key for a in campaign.axes), *FIGURES]
+    return ["run", "sample", "seed", *campaign.keys, *FIGURES]
 
 
 def write_tables(out_dir: Path, names: list[str], rows: list[dict[str, Any]]) -> None:
@@ -203,12 +214,12 @@ def run_campaign(
     started = _start_ray(ray, address, workers) if todo else False
     try:
         task = ray.remote(fly_variant)
-        pending = [task.remote(campaign, v, out_dir.resolve()) for v in todo]
+        waiting = {task.remote(campaign, v, out_dir.resolve()): v for v in todo}
         show(len(rows), len(variants), _failed(rows))
-        while pending:
-            finished, pending = ray.wait(pending, num_returns=1)
-            for row in ray.get(finished):
-                rows[row["run"]] = row
+        while waiting:
+            finished, _ = ray.wait(list(waiting), num_returns=1)
+            variant = waiting.pop(finished[0])
+            rows[variant.index] = _row_of_task(ray, finished[0], campaign, variant)
             write_tables(out_dir, names, [rows[k] for k in sorted(rows)])
             show(len(rows), len(variants), _failed(rows))
     finally:
@@ -217,6 +228,15 @@ def run_campaign(
     if not todo:
         write_tables(out_dir, names, [rows[k] for k in sorted(rows)])
     return CampaignResult([rows[k] for k in sorted(rows)], len(todo), _failed(rows))
+
+
+def _row_of_task(ray: Any, ref: Any, campaign: Campaign, variant: Variant) -> dict[str, Any]:
+    """The row a finished task returned; a failed row when the task itself died (its worker
+    killed, say), with no row.json written, so the run is flown again on resuming."""
+    try:
+        return dict(ray.get(ref))
+    except Exception as err:
+        return _head(campaign, variant) | failed_figures(f"its Ray task failed: {type(err).__name__}: {err}")
 
 
 def _failed(rows: dict[int, dict[str, Any]]) -> int:

@@ -3,7 +3,8 @@
 A campaign names a base mission and what varies, each by the mission key's dotted path
 (``gains.k1_mps``, ``wind.east_mps``, ``vehicles.left.north_m``, ``link.loss``,
 ``leader.segments.0.airspeed_mps``): grids (``values = [...]``) and random draws
-(``uniform = [low, high]`` or ``normal = [mean, std]``) taken ``samples`` times. The runs
+(``uniform = [low, high]`` or ``normal = [mean, std]``; ``disc = [r_low, r_high]`` draws a
+point of a plane, two keys at once) taken ``samples`` times. The runs
 are every grid point times every sample. One seed makes the whole campaign: sample k's
 draws come from a generator seeded with (seed, k) alone, so a run's parameters do not
 depend on how many samples there are or which ran first. Every variant is validated as a
@@ -25,27 +26,43 @@ import numpy as np
 from sitl.mission.load import Mission, MissionError, parse_mission
 from sitl.mission.reader import Reader, type_name
 
-CAMPAIGN_KEYS = {"name", "mission", "seed", "samples"}
+CAMPAIGN_KEYS = {"name", "mission", "seed", "samples", "transport", "keep_rrd"}
+#: How each run is flown: bridge and guidance processes over loopback UDP (as ``formation
+#: run``), or the same two in one process, the datagrams passed in memory.
+TRANSPORTS = ("mavlink", "in_process")
 MAX_SEED = 2**63 - 1
 #: More runs than any machine or cluster here would fly: a typo, not a campaign.
 MAX_SAMPLES = 1_000_000
-VARY_KEYS = {"key", "values", "uniform", "normal"}
-_DRAWS = ("uniform", "normal")
+VARY_KEYS = {"key", "keys", "values", "uniform", "normal", "disc", "centre", "spread"}
+_DRAWS = ("uniform", "normal", "disc")
+#: How a disc draw spreads its points: evenly over the area, or evenly in radius.
+SPREADS = ("area", "radius")
 
 
 @dataclass(frozen=True)
 class Axis:
     """One varied key: a grid of ``values``, or a draw (``kind`` uniform or normal, with
-    its two ``parameters``: low and high, or mean and standard deviation)."""
+    its two ``parameters``: low and high, or mean and standard deviation). A ``disc`` draw
+    sets two keys, ``key`` and ``second_key``, to a point at a distance between
+    ``parameters`` (low, high) from ``centre``, in a uniform direction, spread evenly over
+    the area or in radius."""
 
     key: str
     values: tuple[Any, ...] = ()
     kind: str = ""
     parameters: tuple[float, float] = (0.0, 0.0)
+    second_key: str = ""
+    centre: tuple[float, float] = (0.0, 0.0)
+    spread: str = "area"
 
     @property
     def drawn(self) -> bool:
         return bool(self.kind)
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The mission keys this axis sets (two for a disc)."""
+        return (self.key, self.second_key) if self.second_key else (self.key,)
 
 
 @dataclass(frozen=True)
@@ -64,7 +81,8 @@ class Variant:
 @dataclass(frozen=True)
 class Campaign:
     """A validated campaign: its file, name, base mission (path and parsed TOML), seed,
-    samples and axes."""
+    samples, axes, how its runs are flown (one of :data:`TRANSPORTS`) and whether each
+    keeps its Rerun recording."""
 
     path: str
     name: str
@@ -73,6 +91,13 @@ class Campaign:
     seed: int
     samples: int
     axes: tuple[Axis, ...]
+    transport: str = "mavlink"
+    keep_rrd: bool = False
+
+    @property
+    def keys(self) -> list[str]:
+        """Every varied mission key, in the file's order (a disc's two in its order)."""
+        return [k for a in self.axes for k in a.keys]
 
     def variants(self) -> list[Variant]:
         """Every run: the grid points (file order, last key fastest) times the samples."""
@@ -84,7 +109,7 @@ class Campaign:
             for sample in range(samples):
                 drawn = draw(draws, self.seed, sample)
                 by_key = {a.key: v for a, v in zip(grids, point, strict=True)} | drawn
-                found.append(Variant(len(found), sample, {a.key: by_key[a.key] for a in self.axes}))
+                found.append(Variant(len(found), sample, {k: by_key[k] for k in self.keys}))
         return found
 
     def data_of(self, variant: Variant) -> dict[str, Any]:
@@ -117,7 +142,14 @@ def draw(axes: list[Axis], seed: int, sample: int) -> dict[str, float]:
     out = {}
     for axis in axes:
         a, b = axis.parameters
-        out[axis.key] = float(rng.uniform(a, b) if axis.kind == "uniform" else rng.normal(a, b))
+        if axis.kind == "disc":
+            # evenly over the annulus' area: the radius squared is uniform
+            r = rng.uniform(a, b) if axis.spread == "radius" else math.sqrt(rng.uniform(a * a, b * b))
+            bearing = rng.uniform(0.0, 2.0 * math.pi)
+            out[axis.key] = axis.centre[0] + r * math.cos(bearing)
+            out[axis.second_key] = axis.centre[1] + r * math.sin(bearing)
+        else:
+            out[axis.key] = float(rng.uniform(a, b) if axis.kind == "uniform" else rng.normal(a, b))
     return out
 
 
@@ -169,6 +201,8 @@ def load_campaign(path: str | Path) -> Campaign:
     seed = r.integer(head, "seed", "campaign", 0, 0, MAX_SEED)
     axes = _axes(r, data.get("vary", []))
     samples = r.integer(head, "samples", "campaign", 1, 1, MAX_SAMPLES)
+    transport = r.string(head, "transport", "campaign", "mavlink", TRANSPORTS)
+    keep_rrd = r.boolean(head, "keep_rrd", "campaign", False)
     mission_path = (path.parent / mission_text) if mission_text else path
     mission_data: dict[str, Any] = {}
     if mission_text:
@@ -178,7 +212,7 @@ def load_campaign(path: str | Path) -> Campaign:
             r.problem("campaign.mission", f"cannot read {mission_path} as TOML: {err}")
     if r.problems:
         raise MissionError(str(path), r.problems)
-    return Campaign(str(path), name, str(mission_path), mission_data, seed, samples, axes)
+    return Campaign(str(path), name, str(mission_path), mission_data, seed, samples, axes, transport, keep_rrd)
 
 
 def _axes(r: Reader, entries: Any) -> tuple[Axis, ...]:
@@ -189,33 +223,62 @@ def _axes(r: Reader, entries: Any) -> tuple[Axis, ...]:
     for k, entry in enumerate(entries):
         where = f"vary[{k}]"
         r.unknown(entry, VARY_KEYS, where)
-        key = r.string(entry, "key", where)
         given = [name for name in ("values", *_DRAWS) if name in entry]
         if len(given) != 1:
-            r.problem(where, "expected exactly one of values, uniform, normal")
+            r.problem(where, "expected exactly one of values, uniform, normal, disc")
             continue
-        if key in {a.key for a in axes}:
-            r.problem(f"{where}.key", f"{key!r} is varied twice")
-        axis = _axis(r, where, key, given[0], entry[given[0]])
+        keys = _disc_keys(r, entry, where) if given[0] == "disc" else (r.string(entry, "key", where),)
+        if given[0] == "disc" and "key" in entry:
+            r.problem(f"{where}.key", "a disc draw names its two keys in keys")
+        for extra in ("keys", "centre", "spread") if given[0] != "disc" else ():
+            if extra in entry:
+                r.problem(f"{where}.{extra}", f"belongs to a disc draw; this entry is {given[0]}")
+        for key in keys:
+            if key in {k for a in axes for k in a.keys}:
+                r.problem(f"{where}.key", f"{key!r} is varied twice")
+        axis = _axis(r, where, keys, given[0], entry)
         if axis is not None:
             axes.append(axis)
     return tuple(axes)
 
 
-def _axis(r: Reader, where: str, key: str, kind: str, value: Any) -> Axis | None:
+def _disc_keys(r: Reader, entry: dict[str, Any], where: str) -> tuple[str, ...]:
+    keys = entry.get("keys")
+    if not (isinstance(keys, list) and len(keys) == 2 and all(isinstance(k, str) and k for k in keys)
+            and keys[0] != keys[1]):
+        r.problem(f"{where}.keys", f"expected two different mission keys for a disc draw, got {keys!r}")
+        return ()
+    return (keys[0], keys[1])
+
+
+def _two_numbers(r: Reader, where: str, value: Any) -> tuple[float, float] | None:
+    if not (isinstance(value, list) and len(value) == 2 and all(isinstance(x, (int, float)) and not
+                                                                   isinstance(x, bool) and math.isfinite(x)
+                                                                   for x in value)):
+        r.problem(where, f"expected two finite numbers, got {value!r}")
+        return None
+    return float(value[0]), float(value[1])
+
+
+def _axis(r: Reader, where: str, keys: tuple[str, ...], kind: str, entry: dict[str, Any]) -> Axis | None:
+    value = entry[kind]
     if kind == "values":
         if not isinstance(value, list) or not value:
             r.problem(f"{where}.values", f"expected a non-empty array, got {type_name(value)}")
             return None
-        return Axis(key, tuple(value))
-    if not (isinstance(value, list) and len(value) == 2 and all(isinstance(x, (int, float)) and not
-                                                                   isinstance(x, bool) and math.isfinite(x)
-                                                                   for x in value)):
-        r.problem(f"{where}.{kind}", f"expected two finite numbers, got {value!r}")
+        return Axis(keys[0], tuple(value))
+    parameters = _two_numbers(r, f"{where}.{kind}", value)
+    if parameters is None or not keys:
         return None
-    a, b = float(value[0]), float(value[1])
-    if (kind == "uniform" and not a < b) or (kind == "normal" and not b > 0):
-        why = "low < high" if kind == "uniform" else "a positive standard deviation"
+    a, b = parameters
+    why = {"uniform": "low < high", "normal": "a positive standard deviation",
+           "disc": "radii 0 <= low < high"}[kind]
+    if not {"uniform": a < b, "normal": b > 0, "disc": 0 <= a < b}[kind]:
         r.problem(f"{where}.{kind}", f"expected {why}, got {value!r}")
         return None
-    return Axis(key, kind=kind, parameters=(a, b))
+    if kind != "disc":
+        return Axis(keys[0], kind=kind, parameters=parameters)
+    centre = _two_numbers(r, f"{where}.centre", entry["centre"]) if "centre" in entry else (0.0, 0.0)
+    spread = r.string(entry, "spread", where, "area", SPREADS)
+    return Axis(keys[0], kind=kind, parameters=parameters, second_key=keys[1], centre=centre or (0.0, 0.0),
+                spread=spread)

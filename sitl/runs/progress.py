@@ -105,7 +105,11 @@ class ProgressBar:
 def format_progress(sim_time_s: float, duration_s: float, wall_s: float) -> str:
     """The bar's text for ``sim_time_s`` of ``duration_s`` after ``wall_s`` wall seconds."""
     fraction = min(max(sim_time_s / duration_s, 0.0), 1.0) if duration_s > 0 else 1.0
-    filled = round(fraction * _BAR_WIDTH)
     rate = f"{sim_time_s / wall_s:.1f}x real time" if wall_s > 0 else "-"
-    return (f"[{'#' * filled}{'.' * (_BAR_WIDTH - filled)}] {sim_time_s:7.1f} / {duration_s:.1f} s sim "
-            f"{100 * fraction:4.0f}%  {rate}")
+    return f"{bar(fraction)} {sim_time_s:7.1f} / {duration_s:.1f} s sim {100 * fraction:4.0f}%  {rate}"
+
+
+def bar(fraction: float, width: int = _BAR_WIDTH) -> str:
+    """``[####......]``: ``fraction`` (clipped to [0, 1]) of ``width`` filled."""
+    filled = round(min(max(fraction, 0.0), 1.0) * width)
+    return f"[{'#' * filled}{'.' * (width - filled)}]"
