@@ -3,6 +3,7 @@ points times seeded samples, each sample's draws its own), the mission keys they
 dotted path, and every mistake reported with the file and the key, a variant that cannot
 fly named with its parameters."""
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -200,3 +201,16 @@ def test_a_campaign_needs_its_table_and_a_readable_mission(tmp_path):
     path.write_text("[campaign\n")
     with pytest.raises(MissionError, match="not valid TOML"):
         load_campaign(path)
+
+
+def test_the_shipped_join_up_campaign_is_400_flyable_runs_within_its_bounds():
+    campaign = load_campaign(Path(__file__).resolve().parents[1] / "campaigns" / "joinup_c172p.toml")
+    variants = campaign.variants()
+    assert len(campaign.check()) == 400  # every variant validates as a mission
+    assert {v.parameters["gains.k1_mps"] for v in variants} == {3.0, 6.0}
+    for v in variants:
+        p = v.parameters
+        # each wingman within 500 m of its slot (60 m behind, 60 m aside, the leader at the origin)
+        assert math.hypot(p["vehicles.left.north_m"] + 60.0, p["vehicles.left.east_m"] + 60.0) <= 500.0
+        assert math.hypot(p["vehicles.right.north_m"] + 60.0, p["vehicles.right.east_m"] - 60.0) <= 500.0
+        assert math.hypot(p["wind.north_mps"], p["wind.east_mps"]) <= 10.0
