@@ -8,6 +8,7 @@ import csv
 import json
 import sys
 import tomllib
+from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
@@ -223,3 +224,37 @@ def test_a_campaign_that_asks_keeps_each_runs_recording(tmp_path):
     assert row["status"] == "flown" and row["ok"]
     recording = run_folder(tmp_path / "out", 0) / "run.rrd"
     assert recording.is_file() and recording.stat().st_size > 0
+
+
+def listening_addresses():
+    """The local addresses of every listening TCP socket on this machine (/proc/net/tcp, tcp6)."""
+    found = set()
+    for name in ("tcp", "tcp6"):
+        for line in Path(f"/proc/net/{name}").read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            if state == "0A":  # TCP_LISTEN
+                found.add(local)
+    return found
+
+
+def is_loopback(local):
+    address = local.split(":")[0]
+    if len(address) == 8:  # IPv4, little-endian hex: 127.x.x.x ends in 7F
+        return address.endswith("7F")
+    # IPv6: ::1, or ::ffff:127.x.x.x (the IPv4-mapped loopback)
+    return address == "00000000000000000000000001000000" or (
+        address.startswith("0000000000000000FFFF0000") and address.endswith("7F"))
+
+
+@pytest.mark.sitl
+def test_ray_started_here_listens_on_the_loopback_address_only():
+    before = listening_addresses()
+    ray = runner._import_ray(local=True)
+    assert runner._start_ray(ray, None, 1)
+    try:
+        opened = listening_addresses() - before
+        assert opened, "Ray opened no listening socket"
+        assert all(is_loopback(a) for a in opened), sorted(opened)
+        assert ray.util.get_node_ip_address() == "127.0.0.1"
+    finally:
+        ray.shutdown()

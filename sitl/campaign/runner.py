@@ -168,11 +168,24 @@ def _cell(value: Any) -> Any:
     return "" if value is None else value
 
 
-def _import_ray() -> Any:
+#: Ray's switch between a node reachable by others (its default on Linux) and one on the
+#: loopback address alone (its default on macOS and Windows).
+RAY_CLUSTER_SWITCH = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+
+def _import_ray(local: bool = False) -> Any:
+    """Ray, imported; ``local``: a Ray started here binds its servers to the loopback
+    address only, as everything of ours does unless asked (Ray's servers listen on every
+    interface when its node may be joined by others)."""
+    if local:
+        os.environ[RAY_CLUSTER_SWITCH] = "0"  # read when Ray is first imported ...
     try:
         import ray
+        import ray._private.ray_constants as constants
     except ImportError:
         raise RayMissingError(RAY_MISSING) from None
+    if local:
+        constants.ENABLE_RAY_CLUSTER = False  # ... and here, when it was imported before
     return ray
 
 
@@ -204,7 +217,7 @@ def run_campaign(
     a mission; RayMissingError without Ray.
     """
     campaign.check()
-    ray = _import_ray()
+    ray = _import_ray(local=not address)
     out_dir.mkdir(parents=True, exist_ok=True)
     variants = campaign.variants()
     rows = done_rows(out_dir, variants)
