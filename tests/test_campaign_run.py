@@ -6,7 +6,10 @@ refused before anything flies; a run that cannot fly is a row; without Ray, a cl
 
 import csv
 import json
+import signal
+import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -258,3 +261,24 @@ def test_ray_started_here_listens_on_the_loopback_address_only():
         assert ray.util.get_node_ip_address() == "127.0.0.1"
     finally:
         ray.shutdown()
+
+
+@pytest.mark.sitl
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_a_campaign_stopped_midway_keeps_its_rows_and_the_same_command_flies_the_rest(tmp_path, stop):
+    path, out = write_campaign(tmp_path), tmp_path / "out"
+    command = [sys.executable, "-m", "sitl.cli", "campaign", str(path), "--out", str(out), "--workers", "1"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300.0
+    while len(list(out.glob(f"runs/*/{ROW_NAME}"))) < 2 and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    process.send_signal(stop)
+    _, err = process.communicate(timeout=120)
+    done = len(list(out.glob(f"runs/*/{ROW_NAME}")))
+    assert process.returncode == 130 and 2 <= done < 8, err
+    assert f"interrupted with {done} of 8 runs done in {out}; the same command flies the rest" in err
+    assert "Traceback" not in err
+    again = run_campaign(load_campaign(path), out, workers=2)
+    assert again.flown == 8 - done and again.failed == 0 and [r["run"] for r in again.rows] == list(range(8))
+    assert all(r["ok"] for r in again.rows)
+    assert len(table_rows(out)) == 8

@@ -3,7 +3,8 @@
 Progress goes to stderr (:mod:`sitl.campaign.progress`: runs done of the total, failing,
 the time left at the pace so far); a short table of the rows follows at the end. Exit 0 when every run
 flew (a run that flew but failed its checks is a row like any other), 1 when some could
-not fly, 2 for a bad campaign file or without Ray.
+not fly, 2 for a bad campaign file or without Ray, 130 when stopped (Ctrl-C or SIGTERM:
+the runs done are kept and the same command flies the rest).
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from typing import Any
 
 #: Rows shown in the closing table; the rest are in results.csv.
 SHOWN_ROWS = 20
+#: The exit code of a campaign stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
+INTERRUPTED_EXIT_CODE = 130
 
 
 def add_campaign_parser(sub: Any) -> None:
@@ -55,7 +58,14 @@ def table(rows: list[dict[str, Any]], keys: list[str]) -> str:
 def campaign_command(args: argparse.Namespace) -> int:
     """Run ``formation campaign``; MissionError (a bad file or variant) is left to the caller."""
     from sitl.campaign.progress import CampaignProgress
-    from sitl.campaign.runner import RESULTS_CSV, RESULTS_PARQUET, RayMissingError, run_campaign
+    from sitl.campaign.runner import (
+        RESULTS_CSV,
+        RESULTS_PARQUET,
+        ROW_NAME,
+        RUNS_DIR,
+        RayMissingError,
+        run_campaign,
+    )
     from sitl.campaign.spec import load_campaign
 
     campaign = load_campaign(args.campaign)
@@ -66,6 +76,12 @@ def campaign_command(args: argparse.Namespace) -> int:
     except RayMissingError as err:
         print(str(err), file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        bar.close()
+        done = len(list((out_dir / RUNS_DIR).glob(f"*/{ROW_NAME}")))
+        print(f"formation campaign: interrupted with {done} of {len(campaign.variants())} runs done in {out_dir}; "
+              "the same command flies the rest", file=sys.stderr)
+        return INTERRUPTED_EXIT_CODE
     finally:
         bar.close()
     print(table(result.rows, campaign.keys))

@@ -15,6 +15,8 @@ import json
 import logging
 import math
 import os
+import signal
+import threading
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -225,6 +227,8 @@ def run_campaign(
     todo = [v for v in variants if v.index not in rows]
     show = progress or (lambda done, total, failed: None)
     started = _start_ray(ray, address, workers) if todo else False
+    # after Ray's start, which sets its own: a batch system's SIGTERM stops us as Ctrl-C does
+    previous = _stop_on_sigterm()
     try:
         task = ray.remote(fly_variant)
         waiting = {task.remote(campaign, v, out_dir.resolve()): v for v in todo}
@@ -236,11 +240,25 @@ def run_campaign(
             write_tables(out_dir, names, [rows[k] for k in sorted(rows)])
             show(len(rows), len(variants), _failed(rows))
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         if started:
             ray.shutdown()
     if not todo:
         write_tables(out_dir, names, [rows[k] for k in sorted(rows)])
     return CampaignResult([rows[k] for k in sorted(rows)], len(todo), _failed(rows))
+
+
+def _stop_on_sigterm() -> Any:
+    """Have SIGTERM raise KeyboardInterrupt in the main thread; the handler it replaced
+    (None off the main thread, where no handler can be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, interrupt)
 
 
 def _row_of_task(ray: Any, ref: Any, campaign: Campaign, variant: Variant) -> dict[str, Any]:
