@@ -215,7 +215,7 @@ def test_a_task_that_dies_is_a_failed_row_flown_again_on_resuming(tmp_path):
     row = runner._row_of_task(DeadWorker(), object(), campaign, variant)
     assert row["status"] == "failed" and row["reason"] == "its Ray task failed: RuntimeError: the worker died"
     assert row["run"] == 2 and row["gains.k1_mps"] == variant.parameters["gains.k1_mps"]
-    assert runner.done_rows(tmp_path / "out", [variant]) == {}  # no row.json: resuming flies it
+    assert runner.done_rows(tmp_path / "out", campaign, [variant]) == {}  # no row.json: resuming flies it
 
 
 @pytest.mark.sitl
@@ -282,3 +282,44 @@ def test_a_campaign_stopped_midway_keeps_its_rows_and_the_same_command_flies_the
     assert again.flown == 8 - done and again.failed == 0 and [r["run"] for r in again.rows] == list(range(8))
     assert all(r["ok"] for r in again.rows)
     assert len(table_rows(out)) == 8
+
+
+def test_a_folder_of_another_campaign_is_refused_before_anything_flies(tmp_path, monkeypatch):
+    path, out = write_campaign(tmp_path), tmp_path / "out"
+    campaign = load_campaign(path)
+    out.mkdir()
+    runner.check_folder(out, campaign)
+    record = json.loads((out / runner.CAMPAIGN_RECORD).read_text())
+    assert (record["seed"], record["keys"], record["samples"]) == (11, KEYS, 4)
+    runner.check_folder(out, campaign)  # the same campaign again: accepted
+    monkeypatch.setattr(runner, "run_mission", lambda *a, **k: pytest.fail("nothing may fly"))
+    # another seed: every draw differs, so no row of the folder would be its run's
+    path.write_text(path.read_text().replace("seed = 11", "seed = 12"))
+    with pytest.raises(MissionError) as info:
+        run_campaign(load_campaign(path), out)
+    assert info.value.path == str(out / runner.CAMPAIGN_RECORD)
+    assert info.value.problems[0][0] == "seed" and "another --out" in info.value.problems[0][1]
+    # the base mission edited: its digest differs
+    path.write_text(path.read_text().replace("seed = 12", "seed = 11"))
+    (tmp_path / "pair.toml").write_text(PAIR.replace("duration_s = 20.0", "duration_s = 21.0"))
+    with pytest.raises(MissionError) as info:
+        run_campaign(load_campaign(path), out)
+    assert info.value.problems[0][0] == "mission_sha256"
+
+
+def test_a_row_that_is_not_its_variants_is_refused_naming_the_run_and_key(tmp_path):
+    path, out = write_campaign(tmp_path), tmp_path / "out"
+    campaign = load_campaign(path)
+    variant = campaign.variants()[5]
+    folder = run_folder(out, 5)
+    folder.mkdir(parents=True)
+    row = runner._head(campaign, variant) | runner.failed_figures("test")
+    (folder / ROW_NAME).write_text(json.dumps(row))
+    assert runner.done_rows(out, campaign, campaign.variants())[5] == row
+    # the grid changed under the folder: run 5 is now another point
+    changed = load_campaign(write_campaign(tmp_path, k1="1.0, 2.5"))
+    with pytest.raises(MissionError) as info:
+        runner.done_rows(out, changed, changed.variants())
+    assert info.value.path == str(folder / ROW_NAME)
+    assert info.value.problems == [("gains.k1_mps", ("run 5 was flown with gains.k1_mps = 2.0, this campaign has "
+                                                     "2.5; expected the same campaign, or another --out"))]

@@ -11,6 +11,8 @@ Rows go to ``OUT/results.csv`` and ``OUT/results.parquet`` as runs finish; a run
 from __future__ import annotations
 
 import csv
+import hashlib
+import importlib.metadata
 import json
 import logging
 import math
@@ -31,6 +33,9 @@ from sitl.runs.orchestrate import MISSION_COPY, RunError, run_mission
 
 RUNS_DIR = "runs"
 ROW_NAME = "row.json"
+#: What the campaign in a folder is, checked when the same folder is used again.
+CAMPAIGN_RECORD = "campaign.json"
+_ABSENT = object()
 #: The traceback of a run that failed in a way no check foresaw.
 ERROR_NAME = "error.txt"
 RESULTS_CSV = "results.csv"
@@ -126,14 +131,59 @@ def fly_variant(campaign: Campaign, variant: Variant, out_dir: Path) -> dict[str
     return row
 
 
-def done_rows(out_dir: Path, variants: list[Variant]) -> dict[int, dict[str, Any]]:
-    """The rows of the runs already done, by run index."""
+def done_rows(out_dir: Path, campaign: Campaign, variants: list[Variant]) -> dict[int, dict[str, Any]]:
+    """The rows of the runs already done, by run index. MissionError when a row is not its
+    variant's (the folder holds another campaign's runs, or this one's file has changed):
+    resuming must never mix two campaigns' rows in one table."""
     found = {}
     for v in variants:
         path = run_folder(out_dir, v.index) / ROW_NAME
-        if path.is_file():
-            found[v.index] = json.loads(path.read_text())
+        if not path.is_file():
+            continue
+        row = json.loads(path.read_text())
+        for key, value in _head(campaign, v).items():
+            if row.get(key, _ABSENT) != value:
+                raise MissionError(str(path), [(key, f"run {v.index} was flown with {key} = {row.get(key)!r}, "
+                                                     f"this campaign has {value!r}; expected the same campaign, "
+                                                     f"or another --out")])
+        found[v.index] = row
     return found
+
+
+def check_folder(out_dir: Path, campaign: Campaign) -> None:
+    """Write ``OUT/campaign.json`` (what the campaign is: its files, seed, keys, base
+    mission's digest, transport) or, when one is there, refuse a campaign that differs from
+    it in what sets a run's row (MissionError naming the key)."""
+    record = {"name": campaign.name, "campaign_file": str(Path(campaign.path).resolve()),
+              "mission_file": str(Path(campaign.mission_path).resolve()), "seed": campaign.seed,
+              "samples": campaign.samples, "keys": campaign.keys, "mission_sha256": mission_digest(campaign),
+              "transport": campaign.transport, "formation_version": version_of_formation()}
+    path = out_dir / CAMPAIGN_RECORD
+    if path.is_file():
+        before = json.loads(path.read_text())
+        for key in ("seed", "keys", "mission_sha256"):
+            if before.get(key) != record[key]:
+                what = "base mission's content" if key == "mission_sha256" else key
+                raise MissionError(str(path), [(key, f"the runs here were flown with another {what} "
+                                                     f"({before.get(key)!r}, now {record[key]!r}); expected the "
+                                                     f"same campaign, or another --out")])
+    partial = out_dir / (CAMPAIGN_RECORD + ".partial")
+    partial.write_text(json.dumps(record, indent=1) + "\n")
+    partial.replace(path)
+
+
+def mission_digest(campaign: Campaign) -> str:
+    """SHA-256 of the base mission's data (keys sorted): its content, not its file's bytes."""
+    text = json.dumps(campaign.mission_data, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def version_of_formation() -> str:
+    """The installed formation's version, or ``unknown`` when run from a source tree."""
+    try:
+        return importlib.metadata.version("formation")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
 
 
 def columns(campaign: Campaign) -> list[str]:
@@ -221,8 +271,9 @@ def run_campaign(
     campaign.check()
     ray = _import_ray(local=not address)
     out_dir.mkdir(parents=True, exist_ok=True)
+    check_folder(out_dir, campaign)
     variants = campaign.variants()
-    rows = done_rows(out_dir, variants)
+    rows = done_rows(out_dir, campaign, variants)
     names = columns(campaign)
     todo = [v for v in variants if v.index not in rows]
     show = progress or (lambda done, total, failed: None)
