@@ -139,6 +139,7 @@ def test_a_variant_that_cannot_fly_is_named_with_its_parameters(tmp_path):
     ('\n[[vary]]\nkey = "wind.north_mps"\nkeys = ["wind.north_mps", "wind.east_mps"]\ndisc = [0.0, 1.0]\n',
      "vary[0].key", "a disc draw names its two keys in keys"),
     ('\n[campaign.x]\n', "campaign.x", "unknown key"),
+    ('\n[campaign.cpus_per_run]\n', "campaign.cpus_per_run", "expected a number"),
 ])
 def test_every_campaign_mistake_names_its_key(tmp_path, body, key, why):
     with pytest.raises(MissionError) as info:
@@ -184,7 +185,9 @@ def test_how_runs_are_flown_is_read_with_the_mavlink_path_the_default(tmp_path):
     path = write(tmp_path, GRID_AND_DRAWS)
     path.write_text(path.read_text().replace("[campaign]\n", '[campaign]\ntransport = "in_process"\nkeep_rrd = true\n'))
     campaign = load_campaign(path)
-    assert (campaign.transport, campaign.keep_rrd) == ("in_process", True)
+    assert (campaign.transport, campaign.keep_rrd, campaign.cpus_per_run) == ("in_process", True, 1.0)
+    path.write_text(path.read_text().replace("keep_rrd = true", "keep_rrd = true\ncpus_per_run = 1.5"))
+    assert load_campaign(path).cpus_per_run == 1.5
     path.write_text(path.read_text().replace('"in_process"', '"pigeon"'))
     with pytest.raises(MissionError, match=r"campaign\.transport: expected one of 'mavlink', 'in_process'"):
         load_campaign(path)

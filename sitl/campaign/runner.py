@@ -281,7 +281,7 @@ def run_campaign(
     # after Ray's start, which sets its own: a batch system's SIGTERM stops us as Ctrl-C does
     previous = _stop_on_sigterm()
     try:
-        task = ray.remote(fly_variant)
+        task = ray.remote(num_cpus=campaign.cpus_per_run)(fly_variant)
         waiting = {task.remote(campaign, v, out_dir.resolve()): v for v in todo}
         show(len(rows), len(variants), _failed(rows))
         while waiting:

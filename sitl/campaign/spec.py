@@ -26,7 +26,7 @@ import numpy as np
 from sitl.mission.load import Mission, MissionError, parse_mission
 from sitl.mission.reader import Reader, type_name
 
-CAMPAIGN_KEYS = {"name", "mission", "seed", "samples", "transport", "keep_rrd"}
+CAMPAIGN_KEYS = {"name", "mission", "seed", "samples", "transport", "keep_rrd", "cpus_per_run"}
 #: How each run is flown: bridge and guidance processes over loopback UDP (as ``formation
 #: run``), or the same two in one process, the datagrams passed in memory.
 TRANSPORTS = ("mavlink", "in_process")
@@ -81,8 +81,8 @@ class Variant:
 @dataclass(frozen=True)
 class Campaign:
     """A validated campaign: its file, name, base mission (path and parsed TOML), seed,
-    samples, axes, how its runs are flown (one of :data:`TRANSPORTS`) and whether each
-    keeps its Rerun recording."""
+    samples, axes, how its runs are flown (one of :data:`TRANSPORTS`), whether each
+    keeps its Rerun recording, and the CPUs Ray reserves for each run."""
 
     path: str
     name: str
@@ -93,6 +93,7 @@ class Campaign:
     axes: tuple[Axis, ...]
     transport: str = "mavlink"
     keep_rrd: bool = False
+    cpus_per_run: float = 1.0
 
     @property
     def keys(self) -> list[str]:
@@ -203,6 +204,7 @@ def load_campaign(path: str | Path) -> Campaign:
     samples = r.integer(head, "samples", "campaign", 1, 1, MAX_SAMPLES)
     transport = r.string(head, "transport", "campaign", "mavlink", TRANSPORTS)
     keep_rrd = r.boolean(head, "keep_rrd", "campaign", False)
+    cpus_per_run = r.number(head, "cpus_per_run", "campaign", 1.0, positive=True)
     mission_path = (path.parent / mission_text) if mission_text else path
     mission_data: dict[str, Any] = {}
     if mission_text:
@@ -212,7 +214,8 @@ def load_campaign(path: str | Path) -> Campaign:
             r.problem("campaign.mission", f"cannot read {mission_path} as TOML: {err}")
     if r.problems:
         raise MissionError(str(path), r.problems)
-    return Campaign(str(path), name, str(mission_path), mission_data, seed, samples, axes, transport, keep_rrd)
+    return Campaign(str(path), name, str(mission_path), mission_data, seed, samples, axes, transport, keep_rrd,
+                    cpus_per_run)
 
 
 def _axes(r: Reader, entries: Any) -> tuple[Axis, ...]:
