@@ -300,16 +300,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from sitl.runs.plot import PlotError, plot_run
+    from sitl.campaign.plot import plot_command
 
-    try:
-        written = plot_run(Path(args.run_dir), Path(args.out) if args.out else None)
-    except PlotError as err:
-        print(f"formation plot: {err}", file=sys.stderr)
-        return 1
-    for path in written:
-        print(path)
-    return 0
+    return plot_command(args.dir, args.out, args.map)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -365,9 +358,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-rerun", action="store_true", help="record nothing for Rerun")
     run.set_defaults(handler=_run)
 
-    plot = sub.add_parser("plot", help="write PNG figures of a run folder (needs the 'plot' extra: matplotlib)")
-    plot.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by formation run")
-    plot.add_argument("--out", help="folder for the PNG files (default RUN_DIR/figures)")
+    plot = sub.add_parser("plot", help="write PNG figures of a run or campaign folder (needs the 'plot' extra)")
+    plot.add_argument("dir", metavar="DIR", help="a folder written by formation run, or by formation campaign "
+                      "(it holds results.csv): each outcome against each varied key, success maps")
+    plot.add_argument("--out", help="folder for the PNG files (default DIR/figures)")
+    plot.add_argument("--map", action="append", metavar="KEY_X,KEY_Y", help="a campaign's success map over these "
+                      "two varied keys (repeatable; default: every pair of the first three)")
     plot.set_defaults(handler=_plot)
     add_campaign_parser(sub)
     _add_signing_flags({"sitl": sitl, "guide": guide, "run": run})
