@@ -276,8 +276,6 @@ def outcome_figure(plt: Any, results: Results, outcome: str) -> Any:
 def map_figure(plt: Any, results: Results, key_x: str, key_y: str) -> Any:
     """The success map over two varied parameters: each run a point, coloured by its class."""
     px, py = results.parameter(key_x), results.parameter(key_y)
-    if px.key == py.key:
-        raise PlotError(f"a success map needs two different varied keys, got {key_x!r} twice")
     cells = list(zip(px.cells, py.cells, strict=True))
     # runs sharing a cell stand side by side along a grid axis (x first)
     x = _axis_places(px, cells) if px.grid() else px.positions()
@@ -305,6 +303,8 @@ def map_pairs(results: Results, maps: Sequence[str] | None) -> list[tuple[str, s
             parts = [p.strip() for p in text.split(",")]
             if len(parts) != 2 or not all(parts):
                 raise PlotError(f"--map expects KEY_X,KEY_Y (two varied keys by their dotted paths), got {text!r}")
+            if parts[0] == parts[1]:
+                raise PlotError(f"a success map needs two different varied keys, got {parts[0]!r} twice")
             pairs.append((results.parameter(parts[0]).key, results.parameter(parts[1]).key))
         return pairs
     return list(combinations([p.key for p in results.parameters[:MAP_KEYS]], 2))
@@ -321,9 +321,17 @@ def campaign_figures(results: Results, maps: Sequence[str] | None = None,
     if not pairs and note is not None:
         note(f"no success map: {results.path} varies one key ({results.parameters[0].key}); a map needs two")
     plt = _pyplot()
-    figs = {f"outcome_{name}.png": outcome_figure(plt, results, name) for name in OUTCOMES}
-    for key_x, key_y in pairs:
-        figs[f"map_{key_x}_vs_{key_y}.png"] = map_figure(plt, results, key_x, key_y)
+    makers: list[tuple[str, Callable[..., Any], tuple[str, ...]]] = [
+        (f"outcome_{name}.png", outcome_figure, (name,)) for name in OUTCOMES]
+    makers += [(f"map_{x}_vs_{y}.png", map_figure, (x, y)) for x, y in pairs]
+    figs: dict[str, Any] = {}
+    try:
+        for file_name, make, args in makers:
+            figs[file_name] = make(plt, results, *args)
+    except BaseException:
+        for fig in figs.values():
+            plt.close(fig)
+        raise
     return figs
 
 
