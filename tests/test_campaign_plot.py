@@ -153,6 +153,7 @@ def test_grid_points_stand_apart_in_a_strip_at_each_value(figures, campaign):
     assert list(k1_panel.get_xticks()) == [4.0, 6.0]
     # the string grid on a categorical axis: its levels as tick labels, runs spread about them
     assert [t.get_text() for t in aircraft_panel.get_xticklabels()] == ["c172p", "unicycle"]
+    assert aircraft_panel.get_xlim() == (-0.5, 1.5)
     x = np.concatenate([p[:, 0] for p in drawn(aircraft_panel).values()])
     assert len(set(x.tolist())) == 12 and np.all(np.abs(x - np.round(x)) <= 0.2 + 1e-12)
     # a random key's value moves by at most 0.5 % of its span (the same draw at each grid point)

@@ -215,6 +215,8 @@ def _set_axis(ax: Any, parameter: Parameter, axis: str) -> None:
     else:
         return
     (ax.set_xticks if axis == "x" else ax.set_yticks)(ticks, names)
+    if parameter.levels is not None:  # half a step beyond the first and last level
+        (ax.set_xlim if axis == "x" else ax.set_ylim)(-0.5, len(parameter.levels) - 0.5)
 
 
 def _outcome_panel(ax: Any, results: Results, parameter: Parameter, outcome: str) -> None:
