@@ -150,10 +150,9 @@ def _wind_line(mission) -> str:
 
 def _link_and_faults(mission, args: argparse.Namespace):
     """The mission's link and faults with the command line's ``--link``, ``--fault`` and ``--mute``."""
-    from sitl.mission.links import with_command_line
+    from sitl.runs.assembly import link_and_faults
 
-    return with_command_line(mission.link, mission.faults, [v.name for v in mission.vehicles], mission.duration_s,
-                             args.link, args.fault, args.mute)
+    return link_and_faults(mission, args.link, args.fault, args.mute)
 
 
 def _add_link_flags(parser: argparse.ArgumentParser) -> None:
@@ -168,11 +167,10 @@ def _add_link_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def _sitl(args: argparse.Namespace) -> int:
-    from sitl.bridge.config import BridgeConfig
     from sitl.bridge.loop import Bridge
     from sitl.mission.fleet import build_vehicles
-    from sitl.runs.progress import ProgressFile
-    from sitl.viewer.logger import RerunLogger
+    from sitl.runs.assembly import bridge_config, bridge_observers
+    from sitl.wire.signing import check_exposure
 
     mission = _load(args.mission)
     try:
@@ -180,37 +178,15 @@ def _sitl(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"formation sitl: {err}", file=sys.stderr)
         return 2
-    observers: list = []
-    rerun = _rerun_output(args, "sitl", None)
-    if rerun is not None:
-        observers.append(RerunLogger(mission, rerun))
-    if args.progress_file:
-        observers.append(ProgressFile(Path(args.progress_file)))
+    observers = bridge_observers(mission, _rerun_output(args, "sitl", None),
+                                 Path(args.progress_file) if args.progress_file else None)
     host, port = args.bind or (mission.sitl.bind_host, mission.sitl.bind_port)
     key = _signing_key(args, mission, "sitl")
-    from sitl.wire.signing import check_exposure
-
     if (refusal := check_exposure(host, args.output or mission.sitl.outputs, key is not None, args.insecure)):
         print(f"formation sitl: refusing to run: {refusal}", file=sys.stderr)
         return 2
-    config = BridgeConfig(
-        duration_s=mission.duration_s,
-        guidance_hz=mission.rates.guidance_hz,
-        telemetry_hz=mission.rates.telemetry_hz,
-        clock=args.clock or mission.clock,
-        speedup=args.speedup or mission.speedup,
-        bind_host=host,
-        bind_port=port,
-        outputs=tuple(args.output or mission.sitl.outputs),
-        failsafe_timeout_s=mission.sitl.failsafe_timeout_s,
-        home_lat_deg=mission.home_point.lat_deg,
-        home_lon_deg=mission.home_point.lon_deg,
-        home_alt_m=mission.home_point.alt_m,
-        out_dir=Path(args.out) if args.out else None,
-        start_modes=tuple(v.mode for v in mission.vehicles),
-        link=link,
-        faults=faults,
-    )
+    config = bridge_config(mission, link, faults, (host, port), args.output or (), args.clock, args.speedup,
+                           Path(args.out) if args.out else None)
     vehicles = build_vehicles(mission)
     try:
         bridge = Bridge(vehicles, config, observers, signing_key=key)
@@ -229,9 +205,8 @@ def _sitl(args: argparse.Namespace) -> int:
 
 def _guide(args: argparse.Namespace) -> int:
     from sitl.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
-    from sitl.guide.client import GuidanceClient
     from sitl.guide.links import LinkError, plan_connections
-    from sitl.guide.telemetry import WindSource
+    from sitl.runs.assembly import guidance_client
 
     mission = _load(args.mission)
     try:
@@ -242,8 +217,7 @@ def _guide(args: argparse.Namespace) -> int:
         return 2
     shown = ", ".join(spec.shown for spec in plan.links)
     try:
-        client = GuidanceClient(mission, plan, Path(args.out) if args.out else None,
-                                wind_source=WindSource(args.wind_source))
+        client = guidance_client(mission, plan, Path(args.out) if args.out else None, args.wind_source)
         if args.port_file and client.local_port is not None:
             write_port_file(Path(args.port_file), client.local_port)
         result = client.run()

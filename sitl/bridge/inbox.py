@@ -4,12 +4,13 @@ what the fast decoder does not take (:mod:`sitl.wire.framing`)."""
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Protocol
 
 from sitl.bridge.clock import Heard
 from sitl.bridge.outcome import BridgeCounters, Ignored
 from sitl.wire.dialect import encoder, mavlink
-from sitl.wire.udp import Peer, UdpLink
+from sitl.wire.udp import Address, Peer
 
 _PARSER_SYSTEM_ID = 255
 
@@ -19,10 +20,32 @@ def new_parser() -> mavlink.MAVLink:
     return encoder(_PARSER_SYSTEM_ID)
 
 
+class DatagramLink(Protocol):
+    """What the bridge uses of its endpoint: :class:`sitl.wire.udp.UdpLink`, or the bridge
+    end of an in-memory pipe (:class:`sitl.wire.memory.BridgeEnd`)."""
+
+    port: int
+    datagrams_sent: int
+    send_errors: int
+
+    @property
+    def peers(self) -> list[Peer]: ...
+
+    def receive(self, timeout_s: float, spin_s: float = 0.0) -> tuple[bytes, Peer] | None: ...
+
+    def send(self, datagrams: Sequence[bytes], to: Sequence[Address] | None = None) -> None: ...
+
+    def destinations(self) -> list[Address]: ...
+
+    def forget(self, address: Address) -> None: ...
+
+    def close(self) -> None: ...
+
+
 class Inbox:
     """The bridge's incoming datagrams, as its clock serves them (a clock.Inbox)."""
 
-    def __init__(self, link: UdpLink, handle: Callable[[bytes, Peer], Heard], stop: threading.Event) -> None:
+    def __init__(self, link: DatagramLink, handle: Callable[[bytes, Peer], Heard], stop: threading.Event) -> None:
         self._link = link
         self._handle = handle
         self._stop = stop

@@ -51,7 +51,7 @@ from sitl.bridge.control import ControlOwnership
 from sitl.bridge.failsafe import Change, FailsafeMonitor
 from sitl.bridge.faults import BLOCKS, FaultSchedule, switch_mode
 from sitl.bridge.inbound import Inbound, TickTime
-from sitl.bridge.inbox import Inbox, new_parser, parse_robustly
+from sitl.bridge.inbox import DatagramLink, Inbox, new_parser, parse_robustly
 from sitl.bridge.modes import Mode, mode_named
 from sitl.bridge.observers import Observers, TickObserver
 from sitl.bridge.outcome import BridgeCounters, BridgeResult
@@ -83,11 +83,13 @@ class Bridge:
     The socket is bound here, so :attr:`port` is known before :meth:`run`. The bridge
     never closes the vehicles; it closes its observers at the end of the run.
     signing_key: the 32-byte MAVLink signing key (None: nothing signed, nothing checked).
+    link: the endpoint to speak through instead of a UDP socket on the config's bind address
+    and outputs (an in-process run's memory pipe, :mod:`sitl.wire.memory`); closed by the run.
     """
 
     def __init__(
         self, vehicles: Sequence[Vehicle], config: BridgeConfig, observers: Sequence[TickObserver] = (),
-        signing_key: bytes | None = None,
+        signing_key: bytes | None = None, link: DatagramLink | None = None,
     ) -> None:
         check_fleet(vehicles, config)
         self.config = config
@@ -115,7 +117,9 @@ class Bridge:
         self._outbox: dict[Address, list[bytes]] = {}  # replies to a datagram, sent when it is handled
         self._stop = threading.Event()
         self._closed = False
-        self._link = UdpLink(config.bind_host, config.bind_port, config.outputs, peer_state=new_parser)
+        if link is None:
+            link = UdpLink(config.bind_host, config.bind_port, config.outputs, peer_state=new_parser)
+        self._link: DatagramLink = link
         self._inbox = Inbox(self._link, self._handle_datagram, self._stop)
         self._sealing = None if signing_key is None else Sealing(signing_key, self._tick, self._reporter)
         self._inbound = Inbound(

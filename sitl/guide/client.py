@@ -46,6 +46,7 @@ from sitl.guide.watch import FormationWatch
 from sitl.mission.load import UNICYCLE, Mission
 from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
 from sitl.wire.framing import framer
+from sitl.wire.memory import GuidanceEnd
 from sitl.wire.udp import batch_packets
 
 __all__ = ["GUIDANCE_COMPONENT_ID", "GUIDANCE_SYSTEM_ID", "GuidanceClient", "GuideRecorder", "GuideResult"]
@@ -64,13 +65,15 @@ _WANTED = frozenset((
     *STREAMS, *OPTIONAL_STREAMS, _ID_TIMESYNC, _ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_HEARTBEAT,
     mavlink.MAVLINK_MSG_ID_PARAM_VALUE, mavlink.MAVLINK_MSG_ID_COMMAND_ACK,
 ))
-_Link = FastUdpLink | PymavlinkLink
+_Link = FastUdpLink | PymavlinkLink | GuidanceEnd
 
 
 class GuidanceClient:
     """Flies ``mission`` through the links ``connect`` names: a :class:`ConnectPlan`, one
     connection string for every aircraft, or ``--connect`` values (``NAME=URL`` for one).
-    wind_source: where each aircraft's wind comes from (:class:`WindSource`)."""
+    wind_source: where each aircraft's wind comes from (:class:`WindSource`). links: links
+    already open, one per link of the plan, to fly through instead of opening the plan's
+    (an in-process run's memory pipe, :mod:`sitl.wire.memory`); closed by the client."""
 
     def __init__(
         self,
@@ -81,6 +84,7 @@ class GuidanceClient:
         airspeed_rule: AirspeedRule | None = None,
         timing: Timing | None = None,
         wind_source: WindSource = WindSource.AUTO,
+        links: Sequence[_Link] | None = None,
     ) -> None:
         self.mission = mission
         names = [v.name for v in mission.vehicles]
@@ -112,8 +116,8 @@ class GuidanceClient:
         self._recorder = GuideRecorder(mission)
         self._watch = FormationWatch(mission)
         self.result = GuideResult()
-        self._links: list[_Link] = []
-        for spec in self.plan.links:
+        self._links: list[_Link] = list(links or ())
+        for spec in () if links is not None else self.plan.links:
             try:
                 self._links.append(open_link(spec, GUIDANCE_SYSTEM_ID, GUIDANCE_COMPONENT_ID))
             except BaseException:

@@ -33,6 +33,7 @@ from typing import Any, Protocol
 
 from sitl.wire.dialect import mavlink
 from sitl.wire.framing import decode_datagram
+from sitl.wire.memory import GuidanceEnd
 from sitl.wire.signing import Signer, Verifier
 from sitl.wire.udp import batch_packets, wait_readable
 
@@ -64,7 +65,10 @@ class LinkSpec:
 
     @property
     def url(self) -> str:
-        """The connection string, as pymavlink takes it (a serial line: its device)."""
+        """The connection string, as pymavlink takes it (a serial line: its device; an
+        in-process run's memory pipe, which no string opens: ``memory``)."""
+        if self.scheme == "memory":
+            return "memory"
         return self.device if self.scheme == "serial" else f"{self.scheme}:{self.host}:{self.port}"
 
     @property
@@ -184,6 +188,11 @@ class LinkSigning:
     def __init__(self, key: bytes) -> None:
         self.signer = Signer(key)
         self.verifier = Verifier(key)
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        """Packets the verifier dropped, by reason."""
+        return self.verifier.dropped
 
     def outgoing(self, data: bytes) -> list[bytes]:
         """The datagrams that carry ``data`` (whole MAVLink 2 frames) signed."""
@@ -333,9 +342,15 @@ def open_link(spec: LinkSpec, source_system: int, source_component: int) -> Fast
     return PymavlinkLink(spec, source_system, source_component)
 
 
-def wait_any(links: Sequence[FastUdpLink | PymavlinkLink], timeout_s: float, spin_s: float = 0.0) -> None:
-    """Return once any of ``links`` has something to read, or ``timeout_s`` has passed."""
-    if len(links) == 1 and isinstance(links[0], FastUdpLink):
+def wait_any(
+    links: Sequence[FastUdpLink | PymavlinkLink | GuidanceEnd], timeout_s: float, spin_s: float = 0.0
+) -> None:
+    """Return once any of ``links`` has something to read, or ``timeout_s`` has passed. An
+    in-memory link (:mod:`sitl.wire.memory`) has no file descriptor: it is its run's one link."""
+    if len(links) == 1 and isinstance(links[0], FastUdpLink | GuidanceEnd):
         links[0].wait(timeout_s, spin_s)
         return
-    select.select(links, [], [], max(timeout_s, 0.0))
+    readable = [link for link in links if not isinstance(link, GuidanceEnd)]
+    if len(readable) != len(links):
+        raise ValueError("an in-memory link is the only link of its run")
+    select.select(readable, [], [], max(timeout_s, 0.0))

@@ -68,7 +68,7 @@ def rerun_output(out_dir: Path, rerun: RerunOutput | bool | None) -> RerunOutput
     return rerun
 
 
-def _prepare_folder(mission: Mission, out_dir: Path) -> None:
+def prepare_folder(mission: Mission, out_dir: Path) -> None:
     """Clear what an earlier run left in ``out_dir`` and copy the mission file there."""
     out_dir.mkdir(parents=True, exist_ok=True)
     for stale in ("bridge.port", GUIDANCE_PORT_NAME, "truth.npz", "bridge.json", "guidance.npz", "guidance.json",
@@ -180,7 +180,7 @@ def run_mission(
     where else to send the recording; False or None records nothing. progress: called
     with (sim_time_s, bridge_wall_s) while the run goes on (see :class:`ProgressBar`).
     """
-    _prepare_folder(mission, out_dir)
+    prepare_folder(mission, out_dir)
     port_file, progress_file = out_dir / "bridge.port", out_dir / PROGRESS_NAME
     signing_args = _key_args(mission, out_dir, signing_key_file)
     bridge_args = [*_bridge_flags(out_dir, rerun, progress_file if progress is not None else None, mutes, link,
