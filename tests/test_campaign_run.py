@@ -106,6 +106,20 @@ def test_results_csv_and_parquet_hold_the_same_rows(flown):
 
 
 @pytest.mark.sitl
+def test_in_process_runs_give_the_rows_of_the_mavlink_runs(flown, tmp_path):
+    path, _, result, _ = flown
+    path.write_text(path.read_text().replace("[campaign]\n", '[campaign]\ntransport = "in_process"\n'))
+    try:
+        again = run_campaign(load_campaign(path), tmp_path / "in_process", workers=2)
+    finally:
+        path.write_text(path.read_text().replace('transport = "in_process"\n', ""))
+    assert again.flown == 8 and again.failed == 0
+    # the same bridge and guidance, the same bytes in memory: every figure but the clock's equal
+    assert without_clock(again.rows) == without_clock(result.rows)
+    assert not list((tmp_path / "in_process").glob("runs/*/bridge.port"))  # no socket was bound
+
+
+@pytest.mark.sitl
 def test_the_same_command_again_flies_nothing_and_gives_the_same_table(flown, capsys):
     path, out, _, _ = flown
     before = table_rows(out)

@@ -1,8 +1,10 @@
 """``formation campaign``: every variant of a campaign flown as a Ray task, one row each.
 
 Each run goes through the same pipeline as ``formation run`` (bridge and guidance over
-MAVLink, lockstep): its mission is written to ``OUT/runs/NNNN/mission.toml`` and flown from
-there, without a recording. A run that cannot fly is a row with its reason, not a crash.
+MAVLink, lockstep), or with ``transport = "in_process"`` the same two in one process
+(:mod:`sitl.runs.in_process`): its mission is written to ``OUT/runs/NNNN/mission.toml``
+and flown from there, without a recording unless ``keep_rrd``. A run that cannot fly is
+a row with its reason, not a crash.
 Rows go to ``OUT/results.csv`` and ``OUT/results.parquet`` as runs finish; a run whose
 ``row.json`` exists is not flown again, so an interrupted campaign resumes
 (docs/campaigns.md).
@@ -29,6 +31,7 @@ import sitl
 from sitl.campaign import toml_out
 from sitl.campaign.spec import Campaign, Variant
 from sitl.mission.load import MissionError, load_mission
+from sitl.runs.in_process import run_mission_in_process
 from sitl.runs.orchestrate import MISSION_COPY, RunError, run_mission
 
 RUNS_DIR = "runs"
@@ -119,7 +122,8 @@ def fly_variant(campaign: Campaign, variant: Variant, out_dir: Path) -> dict[str
     row = _head(campaign, variant)
     try:
         path = toml_out.write(_anchored(campaign, campaign.data_of(variant)), folder / MISSION_COPY)
-        row |= figures(run_mission(load_mission(path), folder, rerun=campaign.keep_rrd).summary)
+        fly = run_mission_in_process if campaign.transport == "in_process" else run_mission
+        row |= figures(fly(load_mission(path), folder, rerun=campaign.keep_rrd).summary)
     except (RunError, MissionError, KeyError) as err:
         row |= failed_figures(str(err))
     except Exception as err:  # one run's surprise is its row, not the campaign's end
