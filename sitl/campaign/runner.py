@@ -147,9 +147,9 @@ def done_rows(out_dir: Path, campaign: Campaign, variants: list[Variant]) -> dic
         row = json.loads(path.read_text())
         for key, value in _head(campaign, v).items():
             if row.get(key, _ABSENT) != value:
-                raise MissionError(str(path), [(key, f"run {v.index} was flown with {key} = {row.get(key)!r}, "
+                raise MissionError(str(path), [(key, (f"run {v.index} was flown with {key} = {row.get(key)!r}, "
                                                      f"this campaign has {value!r}; expected the same campaign, "
-                                                     f"or another --out")])
+                                                     f"or another --out"))])
         found[v.index] = row
     return found
 
@@ -168,9 +168,9 @@ def check_folder(out_dir: Path, campaign: Campaign) -> None:
         for key in ("seed", "keys", "mission_sha256"):
             if before.get(key) != record[key]:
                 what = "base mission's content" if key == "mission_sha256" else key
-                raise MissionError(str(path), [(key, f"the runs here were flown with another {what} "
+                raise MissionError(str(path), [(key, (f"the runs here were flown with another {what} "
                                                      f"({before.get(key)!r}, now {record[key]!r}); expected the "
-                                                     f"same campaign, or another --out")])
+                                                     f"same campaign, or another --out"))])
     partial = out_dir / (CAMPAIGN_RECORD + ".partial")
     partial.write_text(json.dumps(record, indent=1) + "\n")
     partial.replace(path)
