@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from sitl.wire.dialect import mavlink
-from sitl.wire.framing import decode_datagram
+from sitl.wire.framing import decode_or_parse
 from sitl.wire.memory import GuidanceEnd
 from sitl.wire.signing import Signer, Verifier
 from sitl.wire.udp import batch_packets, wait_readable
@@ -271,11 +271,8 @@ class FastUdpLink:
                 continue  # nothing signed and verified: not even a peer to answer
             if self.spec.listens and address not in self._peers:
                 self._peers.append(address)
-            decoded = decode_datagram(data, wanted)
-            if decoded is None:
-                self.undecoded += 1
-                parsed = self._parser.parse_buffer(data) or []
-                decoded = [m for m in parsed if not isinstance(m, mavlink.MAVLink_bad_data)]
+            decoded, slow = decode_or_parse(data, wanted, self._parser)
+            self.undecoded += slow
             messages.extend(decoded)
 
     def wait(self, timeout_s: float, spin_s: float = 0.0) -> bool:

@@ -157,6 +157,17 @@ def decode_datagram(data: bytes, wanted: Container[int] | None = None) -> list[m
 _SCALAR_FRAMERS: dict[int, Framer | None] = {}
 
 
+def decode_or_parse(data: bytes, wanted: Container[int] | None, parser: Any) -> tuple[list[Any], bool]:
+    """The messages of a datagram: by :func:`decode_datagram`, or, where that gives up
+    (garbage, a packet split across datagrams), by pymavlink's ``parser`` (a
+    ``mavlink.MAVLink``), its bad data dropped. Also whether the fast path gave up."""
+    decoded = decode_datagram(data, wanted)
+    if decoded is not None:
+        return list(decoded), False
+    parsed = parser.parse_buffer(data) or []
+    return [m for m in parsed if not isinstance(m, mavlink.MAVLink_bad_data)], True
+
+
 def pack(mav: mavlink.MAVLink, message: mavlink.MAVLink_message) -> bytes:
     """The packet of any message from ``mav``'s system, as pymavlink packs it (by a
     :class:`Framer` for a scalar message); advances its sequence number (``message.pack``

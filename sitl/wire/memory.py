@@ -16,14 +16,13 @@ the bridge's radio's business (:mod:`sitl.bridge.radio`), not the transport's.
 from __future__ import annotations
 
 import threading
-import time
 from collections import deque
 from collections.abc import Callable, Container, Sequence
 from typing import Any, Protocol
 
 from sitl.wire.dialect import mavlink
-from sitl.wire.framing import decode_datagram
-from sitl.wire.udp import PEER_SILENCE_S, Address, Peer
+from sitl.wire.framing import decode_or_parse
+from sitl.wire.udp import Address, Peer, PeerTable
 
 #: The two ends' addresses, as the bridge sees its peer and the guidance its bridge.
 BRIDGE_ADDRESS: Address = ("in-process", 1)
@@ -81,14 +80,13 @@ class BridgeEnd:
 
     def __init__(self, pipe: MemoryPipe, peer_state: Callable[[], Any] = lambda: None) -> None:
         self._pipe = pipe
-        self.peer_state = peer_state
-        self._peers: dict[Address, Peer] = {}
+        self._table = PeerTable(peer_state)
         self.datagrams_sent = 0
         self.send_errors = 0
 
     @property
     def peers(self) -> list[Peer]:
-        return list(self._peers.values())
+        return self._table.peers
 
     def receive(self, timeout_s: float, spin_s: float = 0.0) -> tuple[bytes, Peer] | None:
         """One datagram and its peer, waiting up to ``timeout_s`` wall seconds; None if none
@@ -101,25 +99,15 @@ class BridgeEnd:
             if not pipe.to_bridge:
                 return None
             data, address = pipe.to_bridge.popleft()
-        now_s = time.monotonic()
-        peer = self._peers.get(address)
-        if peer is None:
-            peer = Peer(address, self.peer_state(), now_s)
-            self._peers[address] = peer
-        peer.last_heard_s = now_s
-        peer.datagrams += 1
-        return data, peer
+        return data, self._table.heard(address)
 
     def forget(self, address: Address) -> None:
         """Stop sending to peer ``address`` until it speaks again."""
-        self._peers.pop(address, None)
+        self._table.forget(address)
 
     def destinations(self) -> list[Address]:
         """Live peers; forgets those silent for too long (as UdpLink does)."""
-        now_s = time.monotonic()
-        for address in [a for a, p in self._peers.items() if now_s - p.last_heard_s > PEER_SILENCE_S]:
-            del self._peers[address]
-        return list(self._peers)
+        return self._table.live()
 
     def send(self, datagrams: Sequence[bytes], to: Sequence[Address] | None = None) -> None:
         """Queue ``datagrams`` for ``to`` (default: every live peer). A datagram for an
@@ -198,11 +186,8 @@ class GuidanceEnd:
         for data in datagrams:
             if self._signing is not None and not (data := self._signing.incoming(data)):
                 continue
-            decoded = decode_datagram(data, wanted)
-            if decoded is None:
-                self.undecoded += 1
-                parsed = self._parser.parse_buffer(data) or []
-                decoded = [m for m in parsed if not isinstance(m, mavlink.MAVLink_bad_data)]
+            decoded, slow = decode_or_parse(data, wanted, self._parser)
+            self.undecoded += slow
             messages.extend(decoded)
         return messages
 

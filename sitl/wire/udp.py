@@ -76,6 +76,44 @@ class Peer:
     datagrams: int = 0  # received so far; 1 means this is its first
 
 
+class PeerTable:
+    """The peers an endpoint has heard, each with its receive state (made by ``peer_state``),
+    forgotten after :data:`PEER_SILENCE_S` wall seconds of silence."""
+
+    def __init__(self, peer_state: Callable[[], Any] = lambda: None) -> None:
+        self._peer_state = peer_state
+        self._peers: dict[Address, Peer] = {}
+
+    @property
+    def peers(self) -> list[Peer]:
+        return list(self._peers.values())
+
+    def heard(self, address: Address) -> Peer:
+        """The peer at ``address``, new if it had not spoken (or had been forgotten), noted
+        as heard now."""
+        now_s = time.monotonic()
+        peer = self._peers.get(address)
+        if peer is None:
+            peer = Peer(address, self._peer_state(), now_s)
+            self._peers[address] = peer
+            log.debug("new peer %s:%d", *address)
+        peer.last_heard_s = now_s
+        peer.datagrams += 1
+        return peer
+
+    def forget(self, address: Address) -> None:
+        """Stop sending to peer ``address`` until it speaks again (a peer not to be answered)."""
+        self._peers.pop(address, None)
+
+    def live(self) -> list[Address]:
+        """The peers heard within :data:`PEER_SILENCE_S`; forgets the others."""
+        now_s = time.monotonic()
+        for address in [a for a, p in self._peers.items() if now_s - p.last_heard_s > PEER_SILENCE_S]:
+            log.debug("dropping silent peer %s:%d", *address)
+            del self._peers[address]
+        return list(self._peers)
+
+
 class UdpLink:
     """A non-blocking UDP socket bound to ``host:port`` (port 0 picks a free one)."""
 
@@ -98,14 +136,13 @@ class UdpLink:
         self.port: int = self._socket.getsockname()[1]
         # Resolve once: sendto with a host name would resolve it on every call.
         self._outputs = [(socket.gethostbyname(h), int(p)) for h, p in outputs]
-        self._peer_state = peer_state
-        self._peers: dict[Address, Peer] = {}
+        self._table = PeerTable(peer_state)
         self.datagrams_sent = 0
         self.send_errors = 0
 
     @property
     def peers(self) -> list[Peer]:
-        return list(self._peers.values())
+        return self._table.peers
 
     def receive(self, timeout_s: float, spin_s: float = 0.0) -> tuple[bytes, Peer] | None:
         """One datagram and its peer, waiting up to ``timeout_s`` wall seconds; None if none came.
@@ -126,28 +163,16 @@ class UdpLink:
             except ConnectionRefusedError:
                 # An earlier sendto to a closed port came back as ICMP; not a datagram.
                 continue
-            now_s = time.monotonic()
-            peer = self._peers.get(address)
-            if peer is None:
-                peer = Peer(address, self._peer_state(), now_s)
-                self._peers[address] = peer
-                log.debug("new peer %s:%d", *address)
-            peer.last_heard_s = now_s
-            peer.datagrams += 1
-            return data, peer
+            return data, self._table.heard(address)
 
     def forget(self, address: Address) -> None:
         """Stop sending to peer ``address`` until it speaks again (a peer not to be answered)."""
-        self._peers.pop(address, None)
+        self._table.forget(address)
 
     def destinations(self) -> list[Address]:
         """Outputs and live peers, each once; forgets peers silent for too long."""
-        now_s = time.monotonic()
-        for address in [a for a, p in self._peers.items() if now_s - p.last_heard_s > PEER_SILENCE_S]:
-            log.debug("dropping silent peer %s:%d", *address)
-            del self._peers[address]
         found = list(self._outputs)
-        found.extend(a for a in self._peers if a not in self._outputs)
+        found.extend(a for a in self._table.live() if a not in self._outputs)
         return found
 
     def send(self, datagrams: Sequence[bytes], to: Sequence[Address] | None = None) -> None:
