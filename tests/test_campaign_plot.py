@@ -4,13 +4,14 @@ writer, with runs that passed, flew and failed a check, and could not fly told a
 a value on the axis's top edge, not dropped; grid keys spread so no point hides another; every
 table that cannot be plotted refused with the file and what was expected."""
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sitl.campaign.plot import OUTCOMES, campaign_figures, plot_campaign, read_results
-from sitl.campaign.runner import FIGURES, columns, write_tables
+from sitl.campaign.runner import CAMPAIGN_RECORD, FIGURES, columns, write_tables
 from sitl.campaign.spec import load_campaign
 from sitl.cli import main
 from sitl.runs.plot import PlotError
@@ -264,3 +265,11 @@ def test_formation_plot_dispatches_on_results_csv(campaign, tmp_path, capsys):
     assert main(["plot", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("formation plot: ") and "has no runs" in err and "Traceback" not in err
+
+
+def test_figures_are_titled_by_the_campaigns_name_from_its_record(tmp_path):
+    out, _ = write_results(tmp_path)
+    assert read_results(out).name == "out"  # no campaign.json: the folder's name
+    (out / CAMPAIGN_RECORD).write_text(json.dumps({"name": "joinup"}))
+    made = campaign_figures(read_results(out))
+    assert made["outcome_worst_settled_error_m.png"]._suptitle.get_text().startswith("joinup: ")

@@ -11,6 +11,7 @@ lazily, with the Agg backend, by :func:`sitl.runs.plot._pyplot`.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -21,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from sitl.campaign.runner import RESULTS_CSV
+from sitl.campaign.runner import CAMPAIGN_RECORD, RESULTS_CSV
 from sitl.runs.plot import PlotError, _pyplot, plot_run
 
 #: The outcomes drawn, by column, with their axis labels. The wall time and real-time
@@ -90,6 +91,15 @@ class Results:
     classes: tuple[str, ...]
     parameters: tuple[Parameter, ...]
     outcomes: dict[str, tuple[float | None, ...]]
+
+    @property
+    def name(self) -> str:
+        """The campaign's name, from the folder's campaign.json when it has one, else the
+        folder's name."""
+        try:
+            return str(json.loads((self.path.parent / CAMPAIGN_RECORD).read_text())["name"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return self.path.parent.name
 
     def __post_init__(self) -> None:
         sizes = {len(self.classes), *(len(p.cells) for p in self.parameters), *map(len, self.outcomes.values())}
@@ -270,7 +280,7 @@ def outcome_figure(plt: Any, results: Results, outcome: str) -> Any:
         _outcome_panel(ax, results, parameter, outcome)
     for ax in panels[count:]:
         ax.set_visible(False)
-    fig.suptitle(f"{results.path.parent.name}: {OUTCOMES[outcome]} against the varied parameters")
+    fig.suptitle(f"{results.name}: {OUTCOMES[outcome]} against the varied parameters")
     _legend(fig, panels[:count])
     return fig
 
@@ -291,7 +301,7 @@ def map_figure(plt: Any, results: Results, key_x: str, key_y: str) -> Any:
     _set_axis(ax, px, "x")
     _set_axis(ax, py, "y")
     ax.grid(True, alpha=0.3)
-    ax.set_title(f"{results.path.parent.name}: success map over {key_x} and {key_y}")
+    ax.set_title(f"{results.name}: success map over {key_x} and {key_y}")
     _legend(fig, [ax])
     return fig
 
