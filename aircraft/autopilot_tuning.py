@@ -60,7 +60,10 @@ class AutopilotTuning:
     airspeed floor stands at least this many of its sigma_u above the stall speed (the
     airspeed dips about 3 sigma below its command over minutes in it: a c172p at 47 m/s
     in severe turbulence, docs/aircraft.md); the bank reference and the low-speed
-    protection rise with it.
+    protection rise with it. turbulence_speed_climb_gain: in turbulence, m/s of climb-rate
+    command per m/s of airspeed above its target (below it, a descent): the gusts' airspeed
+    is flown partly with height, as TECS splits energy between speed and height, since the
+    throttle alone cannot follow them (docs/aircraft.md); 0 in calm air.
     """
 
     track_kp: float
@@ -107,6 +110,7 @@ class AutopilotTuning:
     max_pitch_rad: float = 0.35
     min_pitch_rad: float = -0.3
     turbulence_margin_sigmas: float = 3.0
+    turbulence_speed_climb_gain: float = 0.5
 
 
 # Tuned on step responses in turn rate, airspeed and altitude at 35-60 m/s (c172p) and
@@ -178,6 +182,12 @@ def turbulence_margin_eas_mps(
     needed_eas_mps = tuning.turbulence_margin_sigmas * level.sigma_u_mps(altitude_asl_m) * math.sqrt(density_ratio)
     calm_eas_mps = (tuning.floor_stall_margin - 1.0) * tuning.stall_equivalent_airspeed_mps
     return max(0.0, needed_eas_mps - calm_eas_mps)
+
+
+def speed_climb_gain(tuning: AutopilotTuning, level: Turbulence) -> float:
+    """The climb-rate command per airspeed error the autopilot flies in turbulence of
+    ``level`` (m/s per m/s): the tuning's ``turbulence_speed_climb_gain``, 0 without turbulence."""
+    return 0.0 if level is Turbulence.NONE else tuning.turbulence_speed_climb_gain
 
 
 def isa_density_ratio(altitude_asl_m: float) -> float:

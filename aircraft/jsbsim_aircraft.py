@@ -22,7 +22,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from aircraft.atmosphere import Gust, Turbulence
-from aircraft.autopilot_tuning import tuning_for
+from aircraft.autopilot_tuning import speed_climb_gain, tuning_for
 from aircraft.envelope import Envelope, coordinated_turn_rate_rps, envelope_for
 from aircraft.jsbsim_loader import (
     FT_M,
@@ -246,12 +246,14 @@ class JSBSimAircraft:
 
         ``seed`` restarts its own random stream (``atmosphere/randomseed``): the same seed,
         the same turbulence bit for bit. Every stall protection rises by the tuning's
-        margin of turbulence sigmas at this altitude (docs/aircraft.md, "Turbulence and gusts")."""
+        margin of turbulence sigmas at this altitude, and gusts are flown partly with height
+        (docs/aircraft.md, "Turbulence and gusts")."""
         fdm = self._open_fdm()
         level = Turbulence(level)
         write_turbulence(fdm, level, check_turbulence_seed(seed))
         margin = turbulence_margin_eas_mps(fdm, level, self._tuning)
         write_stall_protection(fdm, self._tuning, margin)
+        fdm["ap/gain/speed-climb-kp"] = speed_climb_gain(self._tuning, level)
         self._floor_eas_mps += margin - self._margin_eas_mps  # the next command's floor
         self._margin_eas_mps = margin
 

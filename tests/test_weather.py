@@ -88,9 +88,11 @@ def test_a_gust_on_one_wingman_pushes_it_out_and_it_comes_back(flights):
     assert (t[-1] - t[0]) > gust.gust.end_s + 60.0
 
 
-#: The wingmen's settled RMS error in moderate turbulence, m, as measured (3.1 and 3.6 m on
-#: one run, seed 7): the issue's 3 m is not reached (docs/formations.md says why).
-TURBULENT_RMS_M = 4.0
+#: The wingmen's settled RMS error in moderate turbulence, m: measured 2.97 and 3.22 m with
+#: the mission's seed 7 (2.67/2.56 m with seed 11, 2.66/2.82 m with seed 3), so the largest
+#: plus the spread between seeds' largest (3.22 - 2.82 = 0.4 m). The issue's 3 m is reached
+#: with seeds 11 and 3, not on the inner wingman with seed 7 (docs/formations.md says why).
+TURBULENT_RMS_M = 3.6
 
 
 def test_moderate_turbulence_keeps_every_aircraft_above_stall_and_the_v_together(flights):

@@ -95,6 +95,7 @@
   <property value="1.0"> ap/gain/pitch-ki </property>
   <property value="1.0"> ap/gain/pitch-kd </property>
   <property value="1.0"> ap/gain/speed-protect-kp </property>
+  <property value="0"> ap/gain/speed-climb-kp </property>
   <property value="0"> ap/engine-failed </property>
   <property value="0"> ap/gliding </property>
   <property value="4.0"> ap/gain/glide-speed-kp </property>
@@ -327,15 +328,27 @@
       </function>
     </fcs_function>
 
+    <!-- In turbulence (ap/gain/speed-climb-kp > 0) a gust's airspeed is flown partly with
+         height, as TECS trades speed for height: fast climbs, slow descends. The throttle
+         alone cannot follow the gusts (at its stops 8-10 % of the time). -->
     <fcs_function name="ap/climb-rate-request-fps">
       <function>
-        <product>
-          <property> ap/gain/altitude-kp </property>
-          <difference>
-            <property> ap/altitude-cmd-ft </property>
-            <property> position/h-sl-ft </property>
-          </difference>
-        </product>
+        <sum>
+          <product>
+            <property> ap/gain/altitude-kp </property>
+            <difference>
+              <property> ap/altitude-cmd-ft </property>
+              <property> position/h-sl-ft </property>
+            </difference>
+          </product>
+          <product>
+            <property> ap/gain/speed-climb-kp </property>
+            <difference>
+              <property> velocities/vtrue-fps </property>
+              <property> ap/airspeed-target-fps </property>
+            </difference>
+          </product>
+        </sum>
       </function>
       <clipto>
         <min> -ap/limit/max-climb-fps </min>
