@@ -35,7 +35,7 @@ from sitl.guide.links import ConnectPlan, LinkError, LinkSigning, LinkSpec
 from sitl.mission.fleet import build_vehicles
 from sitl.mission.load import Mission
 from sitl.runs.assembly import bridge_config, bridge_observers, guidance_client, link_and_faults
-from sitl.runs.orchestrate import RunError, RunResult, prepare_folder, rerun_output
+from sitl.runs.orchestrate import RunError, RunResult, check_exits, prepare_folder, rerun_output
 from sitl.runs.summary import Processes, summarize
 from sitl.viewer.output import RerunOutput
 from sitl.wire.memory import MemoryPipe, PipeClosedError
@@ -171,8 +171,6 @@ def run_mission_in_process(
         bridge_log.write(f"bridge: {len(vehicles)} vehicles in process ({config.clock}{signed})\n")
         guide_rc = _fly(bridge, client, pipe, bridge_log, guide_log)
     wall_time_s = time.perf_counter() - wall_start
-    if guide_rc == COULD_NOT_FLY_EXIT_CODE:
-        reason = (out_dir / "guidance.log").read_text().strip().splitlines()[-1]
-        raise RunError(f"the guidance could not fly the mission: {reason}")
+    check_exits(0, guide_rc, out_dir)  # the bridge's failures were raised above
     report = summarize(mission, out_dir, wall_time_s=wall_time_s, processes=Processes(0, guide_rc))
     return RunResult(report.write(out_dir / "summary.json"), 0, guide_rc, report)

@@ -137,7 +137,7 @@ def _wait_for_both(
     return bridge.wait(), guide.wait(timeout=60)
 
 
-def _check_exits(bridge_rc: int, guide_rc: int, out_dir: Path) -> None:
+def check_exits(bridge_rc: int, guide_rc: int, out_dir: Path) -> None:
     """Raise RunError for a run that did not fly: the guidance could not, or the bridge failed."""
     if guide_rc == COULD_NOT_FLY_EXIT_CODE:
         raise RunError(f"the guidance could not fly the mission: {_last_line(out_dir / 'guidance.log')}")
@@ -214,7 +214,7 @@ def run_mission(
                     process.wait()
             raise
     wall_time_s = time.perf_counter() - wall_start
-    _check_exits(bridge_rc, guide_rc, out_dir)
+    check_exits(bridge_rc, guide_rc, out_dir)
     report = summarize(mission, out_dir, wall_time_s=wall_time_s, processes=Processes(bridge_rc, guide_rc))
     return RunResult(report.write(out_dir / "summary.json"), bridge_rc, guide_rc, report)
 
