@@ -337,3 +337,39 @@ def test_a_row_that_is_not_its_variants_is_refused_naming_the_run_and_key(tmp_pa
     assert info.value.path == str(folder / ROW_NAME)
     assert info.value.problems == [("gains.k1_mps", ("run 5 was flown with gains.k1_mps = 2.0, this campaign has "
                                                      "2.5; expected the same campaign, or another --out"))]
+
+
+def test_each_task_reserves_the_cpus_the_campaign_names(tmp_path, monkeypatch):
+    path = write_campaign(tmp_path)
+    path.write_text(path.read_text().replace("samples = 4\n", "samples = 1\ncpus_per_run = 1.5\n"))
+    campaign = load_campaign(path)
+
+    class Task:
+        def remote(self, campaign_, variant, out):
+            return variant.index  # the "object ref": the run it stands for
+
+    class RecordingRay:
+        """A stand-in for Ray, already started elsewhere: records what each task asks for
+        and hands back a not-flown row, so nothing flies."""
+
+        def __init__(self):
+            self.asked = []
+
+        def is_initialized(self):
+            return True
+
+        def remote(self, **options):
+            self.asked.append(options)
+            return lambda function: Task()
+
+        def wait(self, refs, num_returns):
+            return refs[:1], refs[1:]
+
+        def get(self, index):
+            return runner._head(campaign, campaign.variants()[index]) | runner.failed_figures("not flown here")
+
+    ray = RecordingRay()
+    monkeypatch.setattr(runner, "_import_ray", lambda local=False: ray)
+    result = run_campaign(campaign, tmp_path / "out")
+    assert ray.asked == [{"num_cpus": 1.5}]
+    assert [r["run"] for r in result.rows] == [0, 1]
