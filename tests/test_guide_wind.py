@@ -1,4 +1,5 @@
-"""The guidance's wind: WIND, the estimate or none (sitl.guide.telemetry.WindSource), the
+"""The guidance's wind: WIND, the estimate, none or WIND with the nose's gusts
+(sitl.guide.telemetry.WindSource), the
 air-relative track it gives as heading, and what guidance.npz records of it."""
 
 import math
@@ -7,7 +8,8 @@ import numpy as np
 import pytest
 
 from aircraft.unicycle import Unicycle
-from guidance.wind import air_track_rad
+from guidance.se2 import wrap_angle
+from guidance.wind import GUST_BIAS_TIME_CONSTANT_S, air_track_rad
 from sitl.guide.recorder import UNSEEN_SOURCE, GuideRecorder
 from sitl.guide.telemetry import AircraftTelemetry, WindObservation, WindSource, WindUsed
 from sitl.inprocess.loop import motion_of
@@ -240,3 +242,77 @@ def test_a_stale_wind_message_gives_way_to_the_estimate_less_its_bias_turned_wit
     expected = AIRSPEED_MPS * math.sin(SIDESLIP_RAD) / math.hypot(1.0, TURN_RATE_RPS * tau)
     assert min(raw_m) == pytest.approx(expected, rel=1e-3) and max(raw_m) == pytest.approx(expected, rel=1e-3)
     assert worst_m < 1e-5  # float32 velocities, and the start's e^(-30 / 2.4) of 0.7 m/s
+
+
+def feed_gust(telemetry, t_ms, true_wind, message_wind, lost=()):
+    """feed() in ``true_wind`` (m/s) while WIND says ``message_wind``; ``lost`` names the
+    messages the link lost ('attitude')."""
+    chi = TURN_RATE_RPS * t_ms / 1000.0
+    vn = AIRSPEED_MPS * math.cos(chi) + true_wind[0]
+    ve = AIRSPEED_MPS * math.sin(chi) + true_wind[1]
+    telemetry.on_message(mavlink.MAVLink_local_position_ned_message(t_ms, 10.0, 20.0, -300.0, vn, ve, 0.0),
+                         mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
+    if "attitude" not in lost:
+        telemetry.on_message(mavlink.MAVLink_attitude_message(t_ms, 0.3, 0.0, chi - SIDESLIP_RAD, 0.0, 0.0, 0.0),
+                             mavlink.MAVLINK_MSG_ID_ATTITUDE)
+    telemetry.on_message(mavlink.MAVLink_vfr_hud_message(AIRSPEED_MPS, math.hypot(vn, ve), 0, 50, 300.0, 0.0),
+                         mavlink.MAVLINK_MSG_ID_VFR_HUD)
+    telemetry.on_message(wind_message(message_wind), mavlink.MAVLINK_MSG_ID_WIND)
+    return chi
+
+
+def test_gusts_fly_the_gust_wind_has_not_caught_up_with():
+    # 30 s of a turn in TRUE_WIND that WIND reports; then a 3 m/s gust from the south that
+    # WIND does not hold yet. auto flies WIND's wind, and its air track is the gust over v
+    # off; gusts flies the gust at once, less the share the bias filter takes of it in one
+    # sample (one minus e to the -0.1 s over its 10 s)
+    gust = (TRUE_WIND[0] + 3.0, TRUE_WIND[1])
+    results = {}
+    for source in (WindSource.AUTO, WindSource.GUSTS):
+        telemetry = AircraftTelemetry(source=source)
+        for k in range(300):
+            feed_gust(telemetry, 100 * k, TRUE_WIND, TRUE_WIND)
+        telemetry.motion()
+        assert telemetry.observation.wind_ne_mps == pytest.approx(TRUE_WIND, abs=1e-4)  # the bias is the sideslip's
+        chi = feed_gust(telemetry, 30_000, gust, TRUE_WIND)
+        motion = telemetry.motion()
+        results[source] = (telemetry.observation, motion, chi)
+    auto, auto_motion, chi = results[WindSource.AUTO]
+    gusty, gusty_motion, _ = results[WindSource.GUSTS]
+    assert auto.used is WindUsed.MESSAGE and gusty.used is WindUsed.GUSTS
+    kept = math.exp(-0.1 / GUST_BIAS_TIME_CONSTANT_S)
+    assert gusty.wind_ne_mps == pytest.approx((TRUE_WIND[0] + 3.0 * kept, TRUE_WIND[1]), abs=1e-4)
+    assert auto.wind_ne_mps == pytest.approx(TRUE_WIND, abs=1e-5)
+    auto_error = abs(wrap_angle(auto_motion.heading_rad - chi))
+    gusty_error = abs(wrap_angle(gusty_motion.heading_rad - chi))
+    # the gust seen as air velocity: 3 m/s north added to V along chi
+    expected = abs(math.atan2(3.0 * math.sin(chi), AIRSPEED_MPS + 3.0 * math.cos(chi)))
+    assert auto_error == pytest.approx(expected, rel=1e-4)
+    assert gusty_error < 0.02 * auto_error
+    assert gusty_motion.wind_ne_mps == gusty.wind_ne_mps  # the drift the law is given
+
+
+def test_gusts_keep_the_last_gust_when_the_attitude_is_lost():
+    # a lost ATTITUDE leaves no nose sample of this instant: the last gust stays on WIND's
+    # wind, so the air track does not step back by the gust over v and forward again
+    gust = (TRUE_WIND[0] + 3.0, TRUE_WIND[1])
+    telemetry = AircraftTelemetry(source=WindSource.GUSTS)
+    for k in range(300):
+        feed_gust(telemetry, 100 * k, TRUE_WIND, TRUE_WIND)
+    feed_gust(telemetry, 30_000, gust, TRUE_WIND)
+    telemetry.motion()
+    before = telemetry.observation.wind_ne_mps
+    feed_gust(telemetry, 30_100, gust, TRUE_WIND, lost={"attitude"})
+    telemetry.motion()
+    assert not telemetry.paired()
+    assert telemetry.observation.used is WindUsed.GUSTS
+    assert telemetry.observation.wind_ne_mps == pytest.approx(before, abs=1e-9)
+
+
+def test_gusts_without_a_fresh_wind_message_fly_as_auto():
+    telemetry = AircraftTelemetry(source=WindSource.GUSTS, wind_fresh_s=1.0)
+    for k in range(20):
+        feed(telemetry, 100 * k, with_wind=False)
+    telemetry.motion()
+    assert telemetry.observation.used is WindUsed.ESTIMATE
+    assert telemetry.observation.wind_ne_mps == telemetry.observation.estimate_ne_mps

@@ -1,7 +1,8 @@
 """What the guidance reads of one aircraft, and the :class:`Motion` it makes of it.
 
 Position from LOCAL_POSITION_NED (float metres about home), airspeed from VFR_HUD, the wind
-from WIND or estimated (:class:`WindSource`), and as heading the air-relative track angle:
+from WIND, estimated, or from WIND with the gusts it lags taken from the nose
+(:class:`WindSource`), and as heading the air-relative track angle:
 the direction of LOCAL_POSITION_NED's ground velocity less the wind
 (:func:`guidance.wind.air_track_rad`), the heading of the unicycle the aircraft is. The turn
 rate is that track's rate, each sample stamped with its time_boot_ms
@@ -32,13 +33,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from enum import IntEnum, StrEnum
+from enum import IntEnum
 from typing import Any
 
 from guidance.formation import Motion, measured_motion
 from guidance.se2 import cos_sin
 from guidance.track import TrackRateEstimator
-from guidance.wind import WindEstimator, air_track_rad, wind_from_message
+from guidance.wind import GustWind, WindEstimator, WindSource, air_track_rad, wind_from_message
 from sitl.wire.dialect import mavlink
 
 ID_LOCAL = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
@@ -62,24 +63,13 @@ WIND_FRESH_S = 2.0
 PAIR_TOLERANCE_MS = 20
 
 
-class WindSource(StrEnum):
-    """Where an aircraft's wind comes from: ``auto`` (the WIND message while it is fresh,
-    else the estimate, once a WIND has been fresh with the offset it had from it then, else
-    none), ``message``, ``estimate``, or ``none`` (calm: the heading is the course over
-    ground)."""
-
-    AUTO = "auto"
-    MESSAGE = "message"
-    ESTIMATE = "estimate"
-    NONE = "none"
-
-
 class WindUsed(IntEnum):
     """The wind a sample was flown with (guidance.npz's ``wind_source``)."""
 
     NONE = 0
     MESSAGE = 1
     ESTIMATE = 2
+    GUSTS = 3  # WIND with the nose's gusts
 
 
 @dataclass(frozen=True)
@@ -101,7 +91,7 @@ class AircraftTelemetry:
     its air-relative track and track rate."""
 
     __slots__ = ("_context_ms", "_estimate_offset", "_message_wind", "_pending", "_vfr_ms", "_wind_time_s",
-                 "attitude", "estimator",
+                 "attitude", "estimator", "gusts",
                  "local", "observation", "reordered", "repeated", "source", "track", "vfr", "wind_fresh_s",
                  "with_velocity")
 
@@ -121,6 +111,7 @@ class AircraftTelemetry:
         self.source = WindSource(source)
         self.wind_fresh_s = wind_fresh_s
         self.estimator = estimator or WindEstimator()
+        self.gusts = GustWind()
         self.observation: WindObservation | None = None
         self._message_wind: tuple[float, float] | None = None
         self._wind_time_s = -math.inf
@@ -216,12 +207,12 @@ class AircraftTelemetry:
         velocity, m/s; without it the offset is not applied)."""
         fresh = self._message_wind is not None and time_s - self._wind_time_s <= self.wind_fresh_s
         estimate = self.estimator.wind_ne_mps
-        if self.source in (WindSource.AUTO, WindSource.MESSAGE) and fresh:
+        if self.source in (WindSource.AUTO, WindSource.MESSAGE, WindSource.GUSTS) and fresh:
             assert self._message_wind is not None
             return WindUsed.MESSAGE, self._message_wind
-        if self.source in (WindSource.AUTO, WindSource.ESTIMATE) and estimate is not None:
+        if self.source in (WindSource.AUTO, WindSource.ESTIMATE, WindSource.GUSTS) and estimate is not None:
             offset = self._estimate_offset
-            if self.source is WindSource.AUTO and offset is not None and velocity_ne_mps is not None:
+            if self.source is not WindSource.ESTIMATE and offset is not None and velocity_ne_mps is not None:
                 assert self._message_wind is not None
                 cos_t, sin_t = cos_sin(air_track_rad(velocity_ne_mps, self._message_wind))
                 return WindUsed.ESTIMATE, (estimate[0] + cos_t * offset[0] - sin_t * offset[1],
@@ -253,8 +244,10 @@ class AircraftTelemetry:
         local, attitude = self.local, self.attitude
         time_s = local.time_boot_ms / 1000.0
         velocity = (float(local.vx), float(local.vy))
+        nose = None
         if self.paired():
             estimate = self.estimator.update(time_s, velocity, float(self.vfr.airspeed), attitude.yaw, attitude.pitch)
+            nose = self.estimator.sample(velocity, float(self.vfr.airspeed), attitude.yaw, attitude.pitch)
         else:
             estimate = self.estimator.wind_ne_mps
         used, wind = self.wind(time_s, velocity)
@@ -262,6 +255,11 @@ class AircraftTelemetry:
             cos_t, sin_t = cos_sin(air_track_rad(velocity, wind))
             d_n, d_e = wind[0] - estimate[0], wind[1] - estimate[1]
             self._estimate_offset = (cos_t * d_n + sin_t * d_e, -sin_t * d_n + cos_t * d_e)
+        if used is WindUsed.MESSAGE and self.source is WindSource.GUSTS:
+            # without this instant's nose (its ATTITUDE lost) the last gust stays on the message's
+            # wind: dropping it would step the track by the gust over v
+            used = WindUsed.GUSTS
+            wind = self.gusts.wind_ne_mps(wind) if nose is None else self.gusts.update(time_s, nose, attitude.yaw, wind)
         self.track.update(time_s, velocity[0] - wind[0], velocity[1] - wind[1])
         speed_mps = math.hypot(velocity[0] - wind[0], velocity[1] - wind[1])
         self.observation = WindObservation(used, wind, estimate, air_track_rad(velocity, wind), float(attitude.yaw),
