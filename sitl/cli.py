@@ -232,10 +232,11 @@ def _guide(args: argparse.Namespace) -> int:
 
 
 def _add_wind_source_flag(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--wind-source", choices=("auto", "message", "estimate", "none"), default="auto",
+    parser.add_argument("--wind-source", choices=("auto", "message", "estimate", "none", "gusts"), default=None,
                         help="each aircraft's wind: its WIND message while fresh, else an estimate from airspeed, "
-                        "yaw and ground velocity (auto, the default); only one of them; or none (calm: the "
-                        "heading is the course over ground)")
+                        "yaw and ground velocity (auto); only one of them; none (calm: the heading is the course "
+                        "over ground); or gusts (auto, the gusts WIND lags filled in from the nose, for "
+                        "turbulence). Default: the mission's [guidance] wind_source, else auto")
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -14,6 +14,7 @@ from guidance.adjoint import Offset, adjoint_velocity
 from guidance.formation import FormationType
 from guidance.saturation import Saturation
 from guidance.tracker import TrackerGains
+from guidance.wind import WindSource
 from sitl.bridge.clock import Clock
 from sitl.mission.load import MissionError, load_mission, parse_mission
 from sitl.mission.schema import Rates, SitlSettings
@@ -252,6 +253,7 @@ def test_defaults_are_those_of_their_dataclasses():
     assert mission.rates == Rates() and mission.sitl == SitlSettings()
     assert mission.clock is Clock.LOCKSTEP
     assert mission.formation.gains.hold_speed_mps == TrackerGains(1.0, 1.0, Saturation()).hold_speed_mps
+    assert mission.wind_source is WindSource.AUTO
 
 
 def test_clock_is_a_clock():
@@ -260,6 +262,21 @@ def test_clock_is_a_clock():
     assert parse_mission(data, "m.toml").clock is Clock.REALTIME
     key, why = only(lambda d: d["mission"].__setitem__("clock", "fast"))
     assert key == "mission.clock" and why == "expected one of 'lockstep', 'realtime', got 'fast'"
+
+
+@pytest.mark.parametrize("source", [s.value for s in WindSource])
+def test_the_guidance_table_says_where_the_wind_comes_from(source):
+    data = copy.deepcopy(BASE)
+    data["guidance"] = {"wind_source": source}
+    assert parse_mission(data, "m.toml").wind_source is WindSource(source)
+
+
+def test_a_wrong_wind_source_or_guidance_key_is_named():
+    key, why = only(lambda d: d.__setitem__("guidance", {"wind_source": "forecast"}))
+    assert key == "guidance.wind_source"
+    assert why == "expected one of 'auto', 'message', 'estimate', 'none', 'gusts', got 'forecast'"
+    key, why = only(lambda d: d.__setitem__("guidance", {"wind": "gusts"}))
+    assert key == "guidance.wind" and why == "unknown key (expected one of: wind_source)"
 
 
 def test_home_is_read_and_its_longitude_checked():

@@ -42,6 +42,7 @@ from sitl.mission.tables import (
     LeaderTable,
     check_successor,
     read_gains,
+    read_guidance,
     read_home,
     read_leader,
     read_mission_table,
@@ -88,6 +89,7 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     header = read_mission_table(r, data, default_name=Path(path).stem)
     rates = read_rates(r, data)
     gains = read_gains(r, data)
+    wind_source = read_guidance(r, data)
     wind = read_wind(r, data, header.duration_s)
     home = read_home(r, data)
     sitl = read_sitl(r, data)
@@ -137,4 +139,5 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
         min_separation_m=separation_m,
         parent_timeout_s=header.parent_timeout_s,
         successor=leader.successor,
+        wind_source=wind_source,
     )

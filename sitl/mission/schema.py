@@ -6,6 +6,8 @@ the keys each TOML table accepts.
                 parent_timeout_s (silence after which an aircraft is lost, docs/leader-loss.md)
     [rates]     physics_hz, guidance_hz, telemetry_hz (default: guidance_hz)
     [gains]     k1_mps, k2_rps, saturation ("radial" | "tanh" | "algebraic"), length_scale_m, hold_speed_mps
+    [guidance]  wind_source ("auto" | "message" | "estimate" | "none" | "gusts": where the guidance
+                takes each aircraft's wind; ``formation run --wind-source`` overrides it)
     [wind]      north_mps, east_mps, turbulence ("none" | "light" | "moderate" | "severe"), seed,
                 independent_turbulence (bool);
                 [[wind.gusts]] start_s, duration_s, north_mps, east_mps, down_mps, ramp_s,
@@ -49,6 +51,7 @@ from guidance.controller import FormationSpec, LeaderFrame
 from guidance.formation import AirspeedBounds, Classification, airspeed_bounds
 from guidance.se2 import Pose
 from guidance.tree import FormationTree
+from guidance.wind import WindSource
 from sitl.bridge.clock import Clock
 from sitl.bridge.faults import Fault
 from sitl.bridge.radio import LinkModel
@@ -58,12 +61,13 @@ UNICYCLE = "unicycle"
 START_MODES = ("LOITER", "GUIDED", "CIRCLE", "RTL")
 DEFAULT_START_MODE = "LOITER"
 
-TOP_KEYS = {"mission", "rates", "gains", "wind", "home", "sitl", "leader", "vehicles", "link", "faults"}
+TOP_KEYS = {"mission", "rates", "gains", "guidance", "wind", "home", "sitl", "leader", "vehicles", "link", "faults"}
 MISSION_KEYS = {
     "name", "description", "duration_s", "tolerance_m", "clock", "speedup", "min_separation_m", "parent_timeout_s",
 }
 RATE_KEYS = {"physics_hz", "guidance_hz", "telemetry_hz"}
 GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps"}
+GUIDANCE_KEYS = {"wind_source"}
 WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "independent_turbulence", "gusts"}
 GUST_KEYS = {"start_s", "duration_s", "north_mps", "east_mps", "down_mps", "ramp_s", "vehicles"}
 HOME_KEYS = {"lat_deg", "lon_deg", "alt_m"}
@@ -200,7 +204,8 @@ class Mission:
     link: every aircraft's radio ([link]); faults: the [[faults]] injected.
     min_separation_m: the closest two flown vehicles may come at any time, m (0: no limit).
     parent_timeout_s: see :class:`MissionTable`. successor: who takes a lost flown root's
-    place (None: its first child in file order; :mod:`guidance.reparent`).
+    place (None: its first child in file order; :mod:`guidance.reparent`). wind_source: where
+    the guidance takes each aircraft's wind ([guidance]; docs/formations.md).
     """
 
     path: str
@@ -225,6 +230,7 @@ class Mission:
     faults: tuple[Fault, ...] = ()
     parent_timeout_s: float = 2.0
     successor: str | None = None
+    wind_source: WindSource = WindSource.AUTO
 
     @property
     def wind_ne_mps(self) -> tuple[float, float]:

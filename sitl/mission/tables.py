@@ -19,10 +19,12 @@ from guidance.saturation import Saturation, SaturationKind
 from guidance.se2 import Pose
 from guidance.tracker import TrackerGains
 from guidance.tree import FormationTree
+from guidance.wind import WindSource
 from sitl.bridge.clock import Clock
 from sitl.mission.reader import Reader, type_name
 from sitl.mission.schema import (
     GAIN_KEYS,
+    GUIDANCE_KEYS,
     GUST_KEYS,
     HOME_KEYS,
     LEADER_KEYS,
@@ -208,6 +210,15 @@ def _read_gust_vehicles(r: Reader, g: dict, path: str) -> tuple[str, ...]:
     if repeated:
         r.problem(key, f"expected each name once, got {', '.join(repr(x) for x in repeated)} more than once")
     return tuple(raw)
+
+
+def read_guidance(r: Reader, data: dict) -> WindSource:
+    """[guidance]: where the guidance takes each aircraft's wind (default auto)."""
+    g = r.section(data, "guidance", GUIDANCE_KEYS)
+    default: WindSource = field_default(Mission, "wind_source")
+    choices = [s.value for s in WindSource]
+    text = r.string(g, "wind_source", "guidance", default=default.value, choices=choices)
+    return WindSource(text) if text in choices else default
 
 
 def read_home(r: Reader, data: dict) -> Home:

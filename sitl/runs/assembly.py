@@ -85,10 +85,11 @@ def bridge_observers(
 
 
 def guidance_client(
-    mission: Mission, plan: ConnectPlan, out_dir: Path | None, wind_source: str = "auto",
+    mission: Mission, plan: ConnectPlan, out_dir: Path | None, wind_source: str | None = None,
     links: Sequence[GuidanceEnd] | None = None,
 ) -> GuidanceClient:
     """The guidance client of ``mission`` over ``plan``'s links (or ``links``, already open),
     writing guidance.npz and guidance.json into ``out_dir``; wind_source: a
-    :class:`WindSource` value (auto, message, estimate or none)."""
-    return GuidanceClient(mission, plan, out_dir, wind_source=WindSource(wind_source), links=links)
+    :class:`WindSource` value (auto, message, estimate, none or gusts; None: the mission's)."""
+    source = mission.wind_source if wind_source is None else WindSource(wind_source)
+    return GuidanceClient(mission, plan, out_dir, wind_source=source, links=links)

@@ -77,7 +77,7 @@ def _key(signing_key_file: Path | None) -> bytes | None:
         raise RunError(f"signing key: {err}") from None
 
 
-def _client(mission: Mission, pipe: MemoryPipe, out_dir: Path, wind_source: str,
+def _client(mission: Mission, pipe: MemoryPipe, out_dir: Path, wind_source: str | None,
             key: bytes | None) -> GuidanceClient:
     """The guidance client of ``formation guide``, every aircraft on the pipe's guidance end."""
     spec = LinkSpec("memory", signing_key=key)
@@ -131,7 +131,7 @@ def run_mission_in_process(
     mutes: tuple[str, ...] = (),
     link: str | None = None,
     faults: tuple[str, ...] = (),
-    wind_source: str = "auto",
+    wind_source: str | None = None,
     signing_key_file: Path | None = None,
     observers: tuple[TickObserver, ...] = (),
 ) -> RunResult:

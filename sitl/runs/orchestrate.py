@@ -167,7 +167,7 @@ def run_mission(
     extra_bridge_args: tuple[str, ...] = (),
     rerun: RerunOutput | bool | None = True,
     progress: Callable[[float, float], None] | None = None,
-    wind_source: str = "auto",
+    wind_source: str | None = None,
     signing_key_file: Path | None = None,
 ) -> RunResult:
     """Fly ``mission`` with a bridge and a guidance process; write summary.json into ``out_dir``.
@@ -175,7 +175,8 @@ def run_mission(
     mutes, link, faults: ``--mute``, ``--link`` and ``--fault`` values for the bridge
     (docs/links-and-faults.md); a mute is a ``commands_lost`` fault there.
     wind_source: where the guidance takes each aircraft's wind from (``formation guide
-    --wind-source``: auto, message, estimate or none); signing_key_file: the key both use.
+    --wind-source``: auto, message, estimate, none or gusts; None: the mission's [guidance]
+    wind_source); signing_key_file: the key both use.
     rerun: True (the default) records ``out_dir/run.rrd``; a :class:`RerunOutput` says
     where else to send the recording; False or None records nothing. progress: called
     with (sim_time_s, bridge_wall_s) while the run goes on (see :class:`ProgressBar`).
@@ -202,7 +203,7 @@ def run_mission(
             guide = subprocess.Popen(
                 _command("guide", mission.path, "--connect", f"udpout:127.0.0.1:{bound}", "--out", str(out_dir),
                          "--port-file", str(out_dir / GUIDANCE_PORT_NAME),
-                         "--wind-source", wind_source, *signing_args),
+                         *(() if wind_source is None else ("--wind-source", wind_source)), *signing_args),
                 stdout=subprocess.DEVNULL, stderr=guide_log, env=env,
             )
             processes.append(guide)
