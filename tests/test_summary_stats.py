@@ -316,6 +316,19 @@ def test_wind_errors_read_the_guidance_columns_against_the_truths_wind():
     assert wind_errors(no_wind, record, "lead", 0.0) == (None, None)  # a record without the truth's wind
 
 
+def test_the_true_wind_is_the_whole_wind_turbulence_included():
+    # in turbulence the air the aircraft moves through is the steady wind and gust plus the
+    # turbulence: the wind used is judged against that, not against the slow part alone
+    time_s = np.arange(5) * 0.1
+    truth = SimpleNamespace(time_s=time_s, names=("lead",), vehicle=lambda name: 0,
+                            wind_north_mps=np.zeros((5, 1)), wind_east_mps=np.full((5, 1), 8.0),
+                            turbulence_north_mps=np.full((5, 1), 0.6), turbulence_east_mps=np.full((5, 1), -0.8))
+    columns = {"used_wind_north_mps": np.full((5, 1), 0.6), "used_wind_east_mps": np.full((5, 1), 7.2),
+               "estimated_wind_north_mps": np.zeros((5, 1)), "estimated_wind_east_mps": np.full((5, 1), 8.0)}
+    used, estimated = wind_errors(truth, GuidanceRecord(time_s, ["lead"], columns), "lead", 0.0)
+    assert used == 0.0 and estimated == pytest.approx(1.0, rel=1e-12)  # the slow wind misses (0.6, -0.8)
+
+
 def test_the_table_shows_the_settled_statistics_and_stays_narrow(tmp_path):
     mission = pair_mission(tmp_path)
     write_sideslip_flight(tmp_path / "run", mission, lambda t: 0.2)

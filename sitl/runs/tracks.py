@@ -53,12 +53,16 @@ def air_track_rad(truth: Truth) -> np.ndarray:
 
 
 def true_wind_ne(truth: Truth) -> tuple[np.ndarray, np.ndarray] | None:
-    """(north, east) wind at each flown vehicle per tick, m/s (steady plus gust, without
-    turbulence: the truth's ``wind_north_mps``, ``wind_east_mps``); None for a record without them."""
+    """(north, east) wind at each flown vehicle per tick, m/s: the whole wind there, steady,
+    gust and turbulence (the truth's ``wind_*_mps`` plus its ``turbulence_*_mps`` when it has
+    them), the air the aircraft moves through; None for a record without the wind."""
     north, east = getattr(truth, "wind_north_mps", None), getattr(truth, "wind_east_mps", None)
     if north is None or east is None:
         return None
-    return np.asarray(north), np.asarray(east)
+    turb_n, turb_e = getattr(truth, "turbulence_north_mps", None), getattr(truth, "turbulence_east_mps", None)
+    if turb_n is None or turb_e is None:
+        return np.asarray(north), np.asarray(east)
+    return np.asarray(north) + np.asarray(turb_n), np.asarray(east) + np.asarray(turb_e)
 
 
 def virtual_track(mission: Mission, time_s: np.ndarray) -> Track:
