@@ -4,8 +4,9 @@ steady wind, one wingman hit by a gust, and the default circle in moderate turbu
 
 The targets are the issue's: in calm air every follower of a strict formation within
 0.3 m of its adjoint orbit once settled; behind a ground-referenced virtual leader in a
-steady 8 m/s wind within 1 m (RMS over the settled part); no aircraft below stall in
-turbulence. The settled part is the run's second half (summary.json ``settled_from_s``).
+steady 8 m/s wind within 1 m (RMS over the settled part); in moderate turbulence within
+3 m RMS and no aircraft below stall. The settled part is the run's second half
+(summary.json ``settled_from_s``).
 """
 
 import math
@@ -13,6 +14,9 @@ import math
 import numpy as np
 import pytest
 
+from sitl.bridge.telemetry import EKF_WIND_TIME_CONSTANT_S
+from sitl.guide.recorder import UNSEEN_SOURCE
+from sitl.guide.telemetry import WindUsed
 from sitl.mission.load import load_mission
 from sitl.runs.orchestrate import run_mission
 
@@ -88,11 +92,10 @@ def test_a_gust_on_one_wingman_pushes_it_out_and_it_comes_back(flights):
     assert (t[-1] - t[0]) > gust.gust.end_s + 60.0
 
 
-#: The wingmen's settled RMS error in moderate turbulence, m: measured 2.97 and 3.22 m with
-#: the mission's seed 7 (2.67/2.56 m with seed 11, 2.66/2.82 m with seed 3), so the largest
-#: plus the spread between seeds' largest (3.22 - 2.82 = 0.4 m). The issue's 3 m is reached
-#: with seeds 11 and 3, not on the inner wingman with seed 7 (docs/formations.md says why).
-TURBULENT_RMS_M = 3.6
+#: The issue's target for the wingmen's settled RMS error in moderate turbulence, m:
+#: measured 2.61 and 2.87 m with the mission's seed 7, 2.28-2.85 m with seeds 3, 5, 11, 13
+#: and 21 (docs/formations.md).
+TURBULENT_RMS_M = 3.0
 
 
 def test_moderate_turbulence_keeps_every_aircraft_above_stall_and_the_v_together(flights):
@@ -113,6 +116,30 @@ def test_moderate_turbulence_keeps_every_aircraft_above_stall_and_the_v_together
     lead, left = truth.vehicle("lead"), truth.vehicle("left")
     difference = truth.turbulence_north_mps[:, left] - truth.turbulence_north_mps[:, lead]
     assert np.sqrt(np.mean(difference**2)) < 0.25 * np.sqrt(np.mean(truth.turbulence_north_mps[:, lead] ** 2))
+
+
+def test_in_turbulence_the_guidance_flies_the_gusts_wind_lags(flights):
+    # the mission's guidance takes WIND with the gusts it lags filled in from the nose
+    # ([guidance] wind_source = "gusts"): against the whole wind at each aircraft it is
+    # 1.07-1.09 m/s RMS off, where WIND itself (the whole wind through the bridge's 3 s lag,
+    # computed here from the truth) is 2.4-2.5 m/s off
+    f = flights("circle_turbulence_c172p")
+    truth, guidance = f.truth, np.load(f.out / "guidance.npz")
+    settled = truth.time_s >= truth.time_s[len(truth.time_s) // 2]
+    dt = float(truth.time_s[1] - truth.time_s[0])
+    for spec in f.mission.vehicles:
+        n = truth.vehicle(spec.name)
+        sources = guidance["wind_source"][guidance["time_s"] >= truth.time_s[settled][0], n]
+        seen = sources != UNSEEN_SOURCE
+        assert seen.mean() > 0.99 and (sources[seen] == int(WindUsed.GUSTS)).all(), spec.name
+        whole = np.stack([truth.wind_north_mps[:, n] + truth.turbulence_north_mps[:, n],
+                          truth.wind_east_mps[:, n] + truth.turbulence_east_mps[:, n]], axis=1)
+        lagged = whole.copy()
+        gain = -math.expm1(-dt / EKF_WIND_TIME_CONSTANT_S)
+        for k in range(1, len(lagged)):
+            lagged[k] = lagged[k - 1] + gain * (whole[k] - lagged[k - 1])
+        message_error = np.sqrt(np.mean(np.sum((lagged - whole)[settled] ** 2, axis=1)))
+        assert f.vehicle(spec.name)["wind_used_rms_error_mps"] < 0.5 * message_error, spec.name
 
 
 def test_the_turbulent_run_repeats_bit_for_bit(tmp_path):
