@@ -3,6 +3,7 @@
 air-relative track it gives as heading, and what guidance.npz records of it."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -316,3 +317,18 @@ def test_gusts_without_a_fresh_wind_message_fly_as_auto():
     telemetry.motion()
     assert telemetry.observation.used is WindUsed.ESTIMATE
     assert telemetry.observation.wind_ne_mps == telemetry.observation.estimate_ne_mps
+
+
+@pytest.mark.parametrize(("option", "expected"), [(None, WindSource.GUSTS), ("auto", WindSource.AUTO)])
+def test_the_mission_says_where_the_wind_comes_from_and_the_option_overrides_it(option, expected):
+    from sitl.guide.links import plan_connections
+    from sitl.runs.assembly import guidance_client
+
+    mission = load_mission(Path(__file__).resolve().parents[1] / "missions" / "circle_turbulence_c172p.toml")
+    assert mission.wind_source is WindSource.GUSTS
+    plan = plan_connections(["udpout:127.0.0.1:9"], [v.name for v in mission.vehicles])  # nothing is sent
+    client = guidance_client(mission, plan, None, option)
+    try:
+        assert {a.telemetry.source for a in client._aircraft.values()} == {expected}
+    finally:
+        client.close()
