@@ -3,15 +3,17 @@ its LOCAL_POSITION_NED, ATTITUDE, VFR_HUD (and WIND, where the guidance reads it
 its and its parent's motions, run the follower's law (Theorem 2), and turn the command
 into a setpoint (bank, turn-efficiency calibration where there is one).
 
-    python benchmarks/guidance_tick_cost.py
+    python benchmarks/guidance_tick_cost.py [--wind-source auto|gusts|...]
 
 Prints one JSON object: the median over repeats of microseconds per follower per tick.
+``--wind-source`` (default auto) is the telemetry's wind source, where the tree has it.
 It runs against whichever checkout is first on PYTHONPATH, so the same script measures
 an older tree (one without WIND or turn efficiency skips those parts).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import statistics
@@ -53,11 +55,12 @@ def messages(k: int, heading_rad: float, offset_m: float) -> list:
     return out
 
 
-def one_run() -> float:
-    """Microseconds per follower tick over TICKS ticks."""
+def one_run(wind_source: str | None = None) -> float:
+    """Microseconds per follower tick over TICKS ticks (``wind_source``: the telemetry's)."""
     mission = load_mission(MISSION)
     controller = FormationController(mission.formation)
-    own, parent = AircraftTelemetry(), AircraftTelemetry()
+    kwargs = {} if wind_source is None else {"source": wind_source}
+    own, parent = AircraftTelemetry(**kwargs), AircraftTelemetry(**kwargs)
     output = AircraftOutput(ArduPlane(), Limits(math.radians(45.0), 30.0, 65.0))
     inbox = [(messages(k, 0.0, 0.0), messages(k, 0.1, -60.0)) for k in range(TICKS)]
     start = time.perf_counter()
@@ -79,8 +82,12 @@ def one_run() -> float:
 
 
 def main() -> None:
-    runs = [one_run() for _ in range(7)]
-    print(json.dumps({"follower_tick_us": round(statistics.median(runs), 2), "runs_us": [round(r, 1) for r in runs]}))
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--wind-source", default=None, help="the telemetry's wind source (default: its own default)")
+    args = parser.parse_args()
+    runs = [one_run(args.wind_source) for _ in range(7)]
+    print(json.dumps({"wind_source": args.wind_source or "default",
+                      "follower_tick_us": round(statistics.median(runs), 2), "runs_us": [round(r, 1) for r in runs]}))
 
 
 if __name__ == "__main__":
