@@ -421,16 +421,20 @@ def test_validate_says_calm_for_a_calm_mission(capsys):
 
 
 def test_a_formation_below_the_turbulence_floor_is_refused_naming_the_margin(tmp_path):
-    # the turbulence mission's inner wingman is guaranteed v_tilde - k1 = 43.0 m/s; in severe
-    # turbulence the c172p's floor is 3 sigma_u above its stall (aircraft.autopilot_tuning)
+    # the turbulence mission's V flown at 50 m/s: its inner wingman is guaranteed
+    # down to 41.0 m/s; in severe turbulence the c172p's floor is 3 sigma_u above its
+    # stall (aircraft.autopilot_tuning), 43.0 m/s at 280 m
     text = (ROOT / "missions" / "circle_turbulence_c172p.toml").read_text()
+    slower = text.replace("airspeed_mps = 53.0", "airspeed_mps = 50.0")
+    assert slower.count("airspeed_mps = 50.0") == 4
+    (tmp_path / "moderate.toml").write_text(slower)
     severe = tmp_path / "severe.toml"
-    severe.write_text(text.replace('turbulence = "moderate"', 'turbulence = "severe"'))
+    severe.write_text(slower.replace('turbulence = "moderate"', 'turbulence = "severe"'))
     with pytest.raises(MissionError) as raised:
         load_mission(severe)
     (key, why), = raised.value.problems
     floor_mps = turbulence_floor_mps("c172p", Turbulence.SEVERE, DEFAULT_HOME.alt_m + 280.0)
-    moderate = load_mission(ROOT / "missions" / "circle_turbulence_c172p.toml")
+    moderate = load_mission(tmp_path / "moderate.toml")
     lowest_mps = airspeed_bounds(*_formation(moderate))["right"].command_min_mps
     assert key == "vehicles[2].offset_m"
     assert f"holds at least {floor_mps:.1f} m/s at 280 m" in why
