@@ -421,8 +421,8 @@ def test_validate_says_calm_for_a_calm_mission(capsys):
 
 
 def test_a_formation_below_the_turbulence_floor_is_refused_naming_the_margin(tmp_path):
-    # the turbulence mission's V flown at 50 m/s: its inner wingman is guaranteed
-    # down to 41.0 m/s; in severe turbulence the c172p's floor is 3 sigma_u above its
+    # the turbulence mission's V flown at 50 m/s: its inner wingman is guaranteed no less
+    # than 41.0 m/s; in severe turbulence the c172p's floor is 3 sigma_u above its
     # stall (aircraft.autopilot_tuning), 43.0 m/s at 280 m
     text = (ROOT / "missions" / "circle_turbulence_c172p.toml").read_text()
     slower = text.replace("airspeed_mps = 53.0", "airspeed_mps = 50.0")
