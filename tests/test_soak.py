@@ -88,7 +88,7 @@ def test_thirty_minutes_of_loss_latency_attack_and_a_lost_parent(tmp_path):
     guidance = json.loads((out / "guidance.json").read_text())
 
     # the attack happened, and was dropped by reason: two peers at 150 Hz for the whole flight
-    # send thousands of packets (8 000-12 000 here, as fast as the machine flies the 30 minutes)
+    # send thousands of packets, more the slower the machine flies the 30 minutes (8 166 idle)
     hostile_total = sum(sum(s.values()) for s in sent)
     assert hostile_total > 2_000 and all(s["replay"] > 0 and s["spoofed_telemetry"] > 0 for s in sent)
     ignored, dropped = bridge["counters"]["ignored"], guidance["signing_dropped"]
