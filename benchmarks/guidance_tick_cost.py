@@ -20,6 +20,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 if __name__ == "__main__" and not any(Path(p, "guidance").is_dir() for p in sys.path[1:] if p):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -59,7 +60,7 @@ def one_run(wind_source: str | None = None) -> float:
     """Microseconds per follower tick over TICKS ticks (``wind_source``: the telemetry's)."""
     mission = load_mission(MISSION)
     controller = FormationController(mission.formation)
-    kwargs = {} if wind_source is None else {"source": wind_source}
+    kwargs: dict[str, Any] = {} if wind_source is None else {"source": wind_source}
     own, parent = AircraftTelemetry(**kwargs), AircraftTelemetry(**kwargs)
     output = AircraftOutput(ArduPlane(), Limits(math.radians(45.0), 30.0, 65.0))
     inbox = [(messages(k, 0.0, 0.0), messages(k, 0.1, -60.0)) for k in range(TICKS)]
