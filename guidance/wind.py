@@ -121,7 +121,11 @@ class WindEstimator:
     ) -> tuple[float, float] | None:
         """Add the sample measured at ``time_s`` (s): ground velocity (m/s), true airspeed
         (m/s), yaw and pitch (rad). Returns the estimate (north, east), m/s, None before any."""
-        sample = self.sample(velocity_ne_mps, airspeed_mps, yaw_rad, pitch_rad)
+        return self.add(time_s, self.sample(velocity_ne_mps, airspeed_mps, yaw_rad, pitch_rad))
+
+    def add(self, time_s: float, sample: tuple[float, float] | None) -> tuple[float, float] | None:
+        """Filter in one :meth:`sample` taken at ``time_s`` (s); None (out of bounds) counts
+        as rejected. Returns the estimate (north, east), m/s, None before any."""
         if sample is None or not math.isfinite(time_s):
             self.rejected += 1
             return self.wind_ne_mps

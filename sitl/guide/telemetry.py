@@ -246,8 +246,8 @@ class AircraftTelemetry:
         velocity = (float(local.vx), float(local.vy))
         nose = None
         if self.paired():
-            estimate = self.estimator.update(time_s, velocity, float(self.vfr.airspeed), attitude.yaw, attitude.pitch)
             nose = self.estimator.sample(velocity, float(self.vfr.airspeed), attitude.yaw, attitude.pitch)
+            estimate = self.estimator.add(time_s, nose)
         else:
             estimate = self.estimator.wind_ne_mps
         used, wind = self.wind(time_s, velocity)
