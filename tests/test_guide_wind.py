@@ -1,5 +1,5 @@
 """The guidance's wind: WIND, the estimate, none or WIND with the nose's gusts
-(sitl.guide.telemetry.WindSource), the
+(guidance.wind.WindSource), the
 air-relative track it gives as heading, and what guidance.npz records of it."""
 
 import math
