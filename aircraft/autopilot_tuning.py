@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from aircraft.atmosphere import Turbulence
+from contract.atmosphere import Turbulence
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ writes the command properties when a command arrives and reads the state after e
 :meth:`JSBSimAircraft.advance`. How it works and how well: docs/aircraft.md.
 
 Positions are in the NED frame tangent to the ellipsoid at the home point
-(:mod:`aircraft.local_frame`); altitude is above home, and home is ground level (the
+(:mod:`contract.geodesy`); altitude is above home, and home is ground level (the
 terrain elevation is the home altitude). JSBSim works in feet, knots and degrees: the
 conversions happen in this module only, at the property reads and writes.
 """
@@ -21,9 +21,9 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from aircraft.atmosphere import Gust, Turbulence
+from contract.atmosphere import Gust, Turbulence
 from aircraft.autopilot_tuning import speed_climb_gain, tuning_for
-from aircraft.envelope import Envelope, coordinated_turn_rate_rps, envelope_for
+from contract.envelope import Envelope, coordinated_turn_rate_rps, envelope_for
 from aircraft.jsbsim_loader import (
     FT_M,
     STATE_PROPERTIES,
@@ -36,7 +36,7 @@ from aircraft.jsbsim_loader import (
     write_stall_protection,
     write_turbulence,
 )
-from aircraft.local_frame import DEFAULT_HOME, LocalFrame
+from contract.geodesy import DEFAULT_HOME, LocalFrame
 from aircraft.trim_sweep import mixture_for
 from aircraft.vehicle import (
     FlownCommand,
@@ -47,7 +47,7 @@ from aircraft.vehicle import (
     clamp_request,
     steps_for,
 )
-from guidance.se2 import wrap_angle
+from guidance.law.se2 import wrap_angle
 
 if TYPE_CHECKING:
     from jsbsim import FGFDMExec, FGPropertyNode

@@ -34,10 +34,10 @@ os.environ["JSBSIM_DEBUG"] = "0"
 
 import jsbsim  # after the variable above is set
 
-from aircraft.atmosphere import Gust, Turbulence
+from contract.atmosphere import Gust, Turbulence
 from aircraft.autopilot_tuning import AutopilotTuning
 from aircraft.autopilot_tuning import turbulence_margin_eas_mps as tuning_margin
-from aircraft.envelope import Envelope
+from contract.envelope import Envelope
 
 FT_M = 0.3048  # metres per foot
 MAX_AUTOPILOT_BANK_RAD = math.radians(60.0)  # whatever the envelope allows (load factor 2)

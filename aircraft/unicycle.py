@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 
-from aircraft.atmosphere import Gust, Turbulence
-from aircraft.envelope import UNBOUNDED_UNICYCLE, Envelope
+from contract.atmosphere import Gust, Turbulence
+from contract.envelope import UNBOUNDED_UNICYCLE, Envelope
 from aircraft.vehicle import (
     FlownCommand,
     VehicleCommand,
@@ -24,7 +24,7 @@ from aircraft.vehicle import (
     clamp_request,
     steps_for,
 )
-from guidance.se2 import unicycle_displacement, wrap_angle
+from guidance.law.se2 import unicycle_displacement, wrap_angle
 
 #: Glide ratio (distance flown per height lost) of an engine-out unicycle: the Cessna
 #: 172's best glide, about 9:1 in its operating handbook (docs/aircraft.md, "Engine failure").

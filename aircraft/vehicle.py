@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from aircraft.atmosphere import Gust, Turbulence
-from aircraft.envelope import Envelope, FlownCommand
+from contract.atmosphere import Gust, Turbulence
+from contract.envelope import Envelope, FlownCommand
 
 # Envelope and FlownCommand belong to the interface: a vehicle holds one and returns the other.
 __all__ = [

@@ -7,13 +7,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from sitl.bridge.clock import Clock
+from contract.clock import Clock
 from sitl.campaign.command import add_campaign_parser
-from sitl.wire.udp import write_port_file
+from contract.wire.udp import write_port_file
 
 
 def _load(path: str):
-    from sitl.mission.load import load_mission
+    from guidance.mission.load import load_mission
 
     return load_mission(path)
 
@@ -27,7 +27,7 @@ def _endpoint(text: str) -> tuple[str, int]:
 
 def _connect_url(text: str) -> str:
     """A ``--connect`` value of ``formation guide``: a pymavlink connection string, or NAME=URL."""
-    from sitl.guide.links import parse_link, split_named
+    from guidance.guide.links import parse_link, split_named
 
     try:
         parse_link(split_named(text)[1])
@@ -39,7 +39,7 @@ def _connect_url(text: str) -> str:
 def _signing_key(args: argparse.Namespace, mission, command: str) -> bytes | None:
     """The key ``--signing-key`` or the mission's ``[sitl] signing_key_file`` (relative to
     the mission file) names, None for neither; SystemExit(2) with the file named if bad."""
-    from sitl.wire.signing import KeyFileError, read_key_file
+    from contract.wire.signing import KeyFileError, read_key_file
 
     if args.signing_key:
         path, named = Path(args.signing_key), "--signing-key"
@@ -113,7 +113,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from sitl.mission.checks import separation_text
+    from guidance.mission.checks import separation_text
 
     mission = _load(args.mission)
     bounds = mission.airspeed_bounds()
@@ -136,7 +136,7 @@ def _wind_line(mission) -> str:
     """The mission's wind in one line: steady speed and the direction it blows from, deg."""
     import math
 
-    from aircraft.atmosphere import Turbulence
+    from contract.atmosphere import Turbulence
 
     wind = mission.wind
     steady = "calm"
@@ -168,9 +168,9 @@ def _add_link_flags(parser: argparse.ArgumentParser) -> None:
 
 def _sitl(args: argparse.Namespace) -> int:
     from sitl.bridge.loop import Bridge
-    from sitl.mission.fleet import build_vehicles
+    from sitl.runs.fleet import build_vehicles
     from sitl.runs.assembly import bridge_config, bridge_observers
-    from sitl.wire.signing import check_exposure
+    from contract.wire.signing import check_exposure
 
     mission = _load(args.mission)
     try:
@@ -204,8 +204,8 @@ def _sitl(args: argparse.Namespace) -> int:
 
 
 def _guide(args: argparse.Namespace) -> int:
-    from sitl.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
-    from sitl.guide.links import LinkError, plan_connections
+    from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
+    from guidance.guide.links import LinkError, plan_connections
     from sitl.runs.assembly import guidance_client
 
     mission = _load(args.mission)
@@ -275,7 +275,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from sitl.campaign.plot import plot_command
+    from sitl.plots.campaign import plot_command
 
     return plot_command(args.dir, args.out, args.map)
 
@@ -347,7 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``formation`` console script."""
-    from sitl.mission.load import MissionError
+    from guidance.mission.load import MissionError
 
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -26,7 +26,7 @@ from arduplane_link import (
     unicycle,
 )
 
-from aircraft.local_frame import DEFAULT_HOME
+from contract.geodesy import DEFAULT_HOME
 
 pytestmark = pytest.mark.sitl
 

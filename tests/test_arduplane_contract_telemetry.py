@@ -24,9 +24,9 @@ from arduplane_link import (
     unicycle,
 )
 
-from aircraft.atmosphere import Gust
-from aircraft.local_frame import DEFAULT_HOME
-from sitl.bridge.telemetry import EKF_WIND_TIME_CONSTANT_S
+from contract.atmosphere import Gust
+from contract.geodesy import DEFAULT_HOME
+from sitl.arduplane.telemetry import EKF_WIND_TIME_CONSTANT_S
 
 pytestmark = pytest.mark.sitl
 

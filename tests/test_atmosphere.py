@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.atmosphere import Gust, Turbulence
+from contract.atmosphere import Gust, Turbulence
 from aircraft.unicycle import Unicycle
-from sitl.bridge.truth import TruthRecorder, load_truth
-from sitl.mission.fleet import apply_air, turbulence_seed
-from sitl.mission.schema import MissionGust, WindSpec
+from sitl.records.truth import TruthRecorder, load_truth
+from sitl.runs.fleet import apply_air, turbulence_seed
+from guidance.mission.schema import MissionGust, WindSpec
 
 GUST = Gust(start_s=2.0, duration_s=5.0, north_mps=3.0, east_mps=-4.0, down_mps=1.0, ramp_s=1.5)
 

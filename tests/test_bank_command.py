@@ -14,7 +14,7 @@ import math
 
 import pytest
 
-from aircraft.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, Envelope, envelope_for
+from contract.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, Envelope, envelope_for
 from aircraft.unicycle import Unicycle
 from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState, clamp_request
 

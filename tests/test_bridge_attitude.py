@@ -9,15 +9,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from aircraft.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
+from contract.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
 from aircraft.unicycle import Unicycle
-from sitl.bridge.attitude import euler_from_quaternion, read_attitude_target
+from sitl.arduplane.attitude import euler_from_quaternion, read_attitude_target
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
-from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import GUIDED, ScriptedClient, fly_scripted, roll_target, set_mode
-from sitl.wire.dialect import ROLL_ONLY_TYPE_MASK, encoder, mavlink
-from sitl.wire.framing import pack
+from sitl.records.truth import load_truth
+from scripted import GUIDED, ScriptedClient, fly_scripted, roll_target, set_mode
+from contract.wire.dialect import encoder, mavlink
+from contract.wire.arduplane import ROLL_ONLY_TYPE_MASK
+from contract.wire.framing import pack
 
 C172 = envelope_for("c172p")
 Q_ROLL_30 = [math.cos(math.radians(15)), math.sin(math.radians(15)), 0.0, 0.0]

@@ -8,13 +8,13 @@ import time
 import numpy as np
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
-from sitl.bridge.truth import ARRAY_FIELDS, load_truth
-from sitl.guide.scripted import GUIDED as GUIDED_MODE
-from sitl.guide.scripted import ScriptedClient, change_speed, fly_scripted, roll_target, set_mode
+from sitl.records.truth import ARRAY_FIELDS, load_truth
+from scripted import GUIDED as GUIDED_MODE
+from scripted import ScriptedClient, change_speed, fly_scripted, roll_target, set_mode
 
 C172 = envelope_for("c172p")
 GUIDED = ("GUIDED", "GUIDED", "GUIDED")

@@ -1,23 +1,23 @@
 """COMMAND_INT, COMMAND_LONG and SET_MODE: ArduPlane's results, what each changes, and the
 acknowledgements on the wire. Expected results are read from the ArduPlane functions
-named in sitl/bridge/commands.py."""
+named in sitl/arduplane/commands.py."""
 
 import math
 
 import numpy as np
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge import commands
-from sitl.bridge.commands import Command
+from sitl.arduplane.commands import Command
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.geodesy import ned_to_geodetic
-from sitl.bridge.modes import Mode
-from sitl.bridge.streams import resolve_rates_hz
-from sitl.bridge.system import HostedSystem
-from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import (
+from contract.geodesy import ned_to_geodetic
+from contract.wire.arduplane import Mode
+from sitl.arduplane.streams import resolve_rates_hz
+from sitl.arduplane.system import HostedSystem
+from sitl.records.truth import load_truth
+from scripted import (
     CLIENT_COMPONENT_ID,
     CLIENT_SYSTEM_ID,
     GUIDED,
@@ -28,7 +28,7 @@ from sitl.guide.scripted import (
     roll_target,
     set_mode,
 )
-from sitl.wire.dialect import mavlink
+from contract.wire.dialect import mavlink
 
 C172 = envelope_for("c172p")
 ACCEPTED, DENIED, FAILED = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED

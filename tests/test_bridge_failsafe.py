@@ -5,14 +5,14 @@ and what it flies then."""
 import numpy as np
 import pytest
 
-from aircraft.envelope import UNBOUNDED_UNICYCLE, envelope_for
+from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.failsafe import Change, FailsafeMonitor
-from sitl.bridge.modes import Mode
-from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import GUIDED, LOITER, fly_scripted, roll_target, set_mode
-from sitl.wire.dialect import mavlink
+from sitl.arduplane.failsafe import Change, FailsafeMonitor
+from contract.wire.arduplane import Mode
+from sitl.records.truth import load_truth
+from scripted import GUIDED, LOITER, fly_scripted, roll_target, set_mode
+from contract.wire.dialect import mavlink
 
 C172 = envelope_for("c172p")
 

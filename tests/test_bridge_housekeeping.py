@@ -8,11 +8,11 @@ from collections import Counter
 
 import pytest
 
-from aircraft.envelope import UNBOUNDED_UNICYCLE, envelope_for
+from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
-from sitl.guide.scripted import CLIENT_COMPONENT_ID, CLIENT_SYSTEM_ID, command_long, fly_scripted
-from sitl.wire.dialect import encoder, mavlink
+from scripted import CLIENT_COMPONENT_ID, CLIENT_SYSTEM_ID, command_long, fly_scripted
+from contract.wire.dialect import encoder, mavlink
 
 ATTITUDE_ID = mavlink.MAVLINK_MSG_ID_ATTITUDE
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32

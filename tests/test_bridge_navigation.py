@@ -8,16 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aircraft.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
+from contract.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
 from aircraft.unicycle import Unicycle
-from sitl.bridge.autopilot import stall_prevention_limit_rad
+from sitl.arduplane.autopilot import stall_prevention_limit_rad
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.modes import Mode
-from sitl.bridge.navigation import loiter_radius_m, wrap_angle
-from sitl.bridge.streams import resolve_rates_hz
-from sitl.bridge.system import HostedSystem
-from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import fly_scripted
+from contract.wire.arduplane import Mode
+from sitl.arduplane.navigation import loiter_radius_m, wrap_angle
+from sitl.arduplane.streams import resolve_rates_hz
+from sitl.arduplane.system import HostedSystem
+from sitl.records.truth import load_truth
+from scripted import fly_scripted
 
 C172 = envelope_for("c172p")
 TICK_S = 0.05
@@ -169,7 +169,7 @@ def test_a_c172p_loiters_steadily(wind):
 
 
 def test_a_mission_names_each_vehicles_start_mode(tmp_path):
-    from sitl.mission.load import MissionError, load_mission
+    from guidance.mission.load import MissionError, load_mission
 
     text = (Path(__file__).resolve().parents[1] / "missions" / "paper_example.toml").read_text()
     # v1 starts in CIRCLE, v2 in RTL; v0 says nothing: LOITER

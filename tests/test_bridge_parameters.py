@@ -1,13 +1,13 @@
 """Parameters under ArduPlane's names: values from the envelope, and what PARAM_SET may
-change (sitl/bridge/parameters.py gives each one's source)."""
+change (sitl/arduplane/parameters.py gives each one's source)."""
 
 import math
 
 import pytest
 
-from aircraft.envelope import UNBOUNDED_UNICYCLE, envelope_for
-from sitl.bridge.parameters import INT16, Parameters, ParamSpec, arduplane_parameters
-from sitl.wire.dialect import mavlink
+from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
+from sitl.arduplane.parameters import INT16, Parameters, ParamSpec, arduplane_parameters
+from contract.wire.dialect import mavlink
 
 C172 = envelope_for("c172p")
 

@@ -9,19 +9,19 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from aircraft.envelope import UNBOUNDED_UNICYCLE
+from contract.envelope import UNBOUNDED_UNICYCLE
 from aircraft.unicycle import Unicycle
 from aircraft.vehicle import FlownCommand, VehicleCommand
-from sitl.bridge.autopilot import Autopilot
-from sitl.bridge.modes import Mode
-from sitl.bridge.parameters import Parameters, arduplane_parameters
-from sitl.bridge.streams import STREAMS, TelemetrySchedule, resolve_rates_hz, stream_group
-from sitl.bridge.system import clamp_text
-from sitl.bridge.telemetry import BodyRates, TelemetryEncoder, body_rates, pitch_estimate_rad
-from sitl.bridge.truth import ARRAY_FIELDS, TruthRecorder, load_truth
-from sitl.wire.dialect import encoder, mavlink
-from sitl.wire.framing import decode_datagram
-from sitl.wire.udp import batch_packets
+from sitl.arduplane.autopilot import Autopilot
+from contract.wire.arduplane import Mode
+from sitl.arduplane.parameters import Parameters, arduplane_parameters
+from sitl.arduplane.streams import STREAMS, TelemetrySchedule, resolve_rates_hz, stream_group
+from sitl.arduplane.system import clamp_text
+from sitl.arduplane.telemetry import BodyRates, TelemetryEncoder, body_rates, pitch_estimate_rad
+from sitl.records.truth import ARRAY_FIELDS, TruthRecorder, load_truth
+from contract.wire.dialect import encoder, mavlink
+from contract.wire.framing import decode_datagram
+from contract.wire.udp import batch_packets
 
 
 @given(sizes=st.lists(st.integers(1, 280), max_size=60), limit=st.integers(300, 1500))

@@ -10,35 +10,33 @@ import time
 import numpy as np
 import pytest
 
-from aircraft.envelope import Envelope
-from aircraft.local_frame import DEFAULT_HOME
+from contract.envelope import Envelope
+from contract.geodesy import DEFAULT_HOME
 from aircraft.unicycle import Unicycle
 from sitl.bridge.clock import (
     FREE_RUN_AFTER_TIMEOUTS,
     LATE_DRAIN_LIMIT,
-    LOCKSTEP_SPIN_S,
     POLL_S,
-    Clock,
     Heard,
     LockstepClock,
     RealtimeClock,
     Timeout,
     Wait,
     tick_clock,
-    tick_count,
 )
+from contract.clock import LOCKSTEP_SPIN_S, Clock, tick_count
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.control import ControlOwnership
 from sitl.bridge.loop import display_request
-from sitl.bridge.modes import Mode
+from contract.wire.arduplane import Mode
 from sitl.bridge.observers import Observers
-from sitl.bridge.outcome import BridgeCounters, BridgeResult, Ignored
-from sitl.bridge.records import RunRecords, check_record_names
-from sitl.bridge.streams import resolve_rates_hz
-from sitl.bridge.system import HostedSystem
-from sitl.bridge.truth import load_truth
-from sitl.wire.dialect import mavlink
-from sitl.wire.udp import wait_readable
+from sitl.records.outcome import BridgeCounters, BridgeResult, Ignored
+from sitl.records.records import RunRecords, check_record_names
+from sitl.arduplane.streams import resolve_rates_hz
+from sitl.arduplane.system import HostedSystem
+from sitl.records.truth import load_truth
+from contract.wire.dialect import mavlink
+from contract.wire.udp import wait_readable
 
 A = ("127.0.0.1", 40001)
 B = ("127.0.0.1", 40002)

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.modes import Mode
-from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import GUIDED, command_int, command_long, fly_scripted, roll_target, set_mode
-from sitl.wire.dialect import mavlink
+from contract.wire.arduplane import Mode
+from sitl.records.truth import load_truth
+from scripted import GUIDED, command_int, command_long, fly_scripted, roll_target, set_mode
+from contract.wire.dialect import mavlink
 
 C172 = envelope_for("c172p")
 HOME_ALT_M = BridgeConfig(duration_s=1.0).home.alt_m

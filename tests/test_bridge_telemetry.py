@@ -7,14 +7,14 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.geodesy import ned_to_geodetic
-from sitl.bridge.modes import FLOWN_BASE_MODE, Mode
-from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import GUIDED, change_speed, fly_scripted, roll_target, set_mode
-from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, mavlink
+from contract.geodesy import ned_to_geodetic
+from contract.wire.arduplane import FLOWN_BASE_MODE, Mode
+from sitl.records.truth import load_truth
+from scripted import GUIDED, change_speed, fly_scripted, roll_target, set_mode
+from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, mavlink
 
 DURATION_S = 10.0
 GUIDANCE_HZ = 20.0

@@ -1,4 +1,4 @@
-"""`formation plot CAMPAIGN_DIR` (sitl/campaign/plot.py, docs/campaigns.md): each outcome against
+"""`formation plot CAMPAIGN_DIR` (sitl/plots/campaign.py, docs/campaigns.md): each outcome against
 each varied key and success maps, drawn from a results.csv written by the campaign's own table
 writer, with runs that passed, flew and failed a check, and could not fly told apart; a run without
 a value on the axis's top edge, not dropped; grid keys spread so no point hides another; every
@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sitl.campaign.plot import OUTCOMES, campaign_figures, plot_campaign, read_results
+from sitl.plots.campaign import OUTCOMES, campaign_figures, plot_campaign, read_results
 from sitl.campaign.runner import CAMPAIGN_RECORD, FIGURES, columns, write_tables
 from sitl.campaign.spec import load_campaign
 from sitl.cli import main
-from sitl.runs.plot import PlotError
+from sitl.plots.run import PlotError
 
 MISSION = Path(__file__).resolve().parents[1] / "missions" / "circle_c172p.toml"
 # a grid of numbers, a random draw and a grid of strings: 2 x 3 x 2 = 12 runs

@@ -20,7 +20,7 @@ from sitl.campaign import runner
 from sitl.campaign.runner import ROW_NAME, figures, fly_variant, run_campaign, run_folder
 from sitl.campaign.spec import load_campaign
 from sitl.cli import main
-from sitl.mission.load import MissionError
+from guidance.mission.load import MissionError
 from sitl.runs.orchestrate import RunError
 
 from helpers import UNICYCLE_PAIR

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sitl.campaign.spec import load_campaign, set_dotted
-from sitl.mission.load import MissionError
+from guidance.mission.load import MissionError
 
 HEAD = """\
 mission = "{mission}"

@@ -10,16 +10,16 @@ import socket
 import numpy as np
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
-from sitl.bridge.modes import Mode
-from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import GUIDED, RTL, ScriptedClient, change_speed, roll_target, set_mode
-from sitl.wire.dialect import encoder, mavlink
-from sitl.wire.framing import pack
-from sitl.wire.signing import Signer, key_from_passphrase, wall_stamp
+from contract.wire.arduplane import Mode
+from sitl.records.truth import load_truth
+from scripted import GUIDED, RTL, ScriptedClient, change_speed, roll_target, set_mode
+from contract.wire.dialect import encoder, mavlink
+from contract.wire.framing import pack
+from contract.wire.signing import Signer, key_from_passphrase, wall_stamp
 
 KEY = key_from_passphrase("handover-passphrase")
 C172 = envelope_for("c172p")
@@ -29,7 +29,7 @@ RTL_S = 0.5  # ... having switched it to RTL here
 
 def wire_roll(roll_rad):
     """The bank the bridge flies for roll_target(roll_rad): its float32 quaternion's roll."""
-    from sitl.bridge.attitude import read_attitude_target
+    from sitl.arduplane.attitude import read_attitude_target
 
     [message] = encoder(254).parse_buffer(pack(encoder(255), roll_target(1, roll_rad)))
     return read_attitude_target(message).roll_rad

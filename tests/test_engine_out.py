@@ -19,15 +19,15 @@ from dataclasses import replace
 import pytest
 
 from aircraft.autopilot_tuning import isa_density_ratio, tuning_for
-from aircraft.envelope import UNBOUNDED_UNICYCLE, envelope_for
+from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
 from aircraft.unicycle import DEFAULT_GLIDE_RATIO, Unicycle
 from aircraft.vehicle import VehicleCommand, VehicleState
-from sitl.bridge.autopilot import Autopilot
-from sitl.bridge.modes import Mode
-from sitl.bridge.parameters import Parameters, arduplane_parameters
-from sitl.bridge.telemetry import BodyRates, TelemetryEncoder
-from sitl.wire.dialect import encoder
-from sitl.wire.framing import decode_datagram
+from sitl.arduplane.autopilot import Autopilot
+from contract.wire.arduplane import Mode
+from sitl.arduplane.parameters import Parameters, arduplane_parameters
+from sitl.arduplane.telemetry import BodyRates, TelemetryEncoder
+from contract.wire.dialect import encoder
+from contract.wire.framing import decode_datagram
 
 ALTITUDE_M = 800.0  # high enough for a minute's glide well above the ground protection
 TURN_RPS = math.radians(3.0)  # a gentle turn: 14 deg of bank at 45 m/s

@@ -7,14 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import DEFAULT_GLIDE_RATIO, Unicycle
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.faults import Fault, FaultKind, FaultSchedule, fault_problems, parse_fault, parse_mute
+from sitl.bridge.faults import FaultSchedule
+from contract.faults import Fault, FaultKind, fault_problems, parse_fault, parse_mute
 from sitl.bridge.loop import Bridge
-from sitl.bridge.truth import load_truth
-from sitl.guide.scripted import GUIDED, LOITER, RTL, fly_scripted, roll_target, set_mode
-from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID
+from sitl.records.truth import load_truth
+from scripted import GUIDED, LOITER, RTL, fly_scripted, roll_target, set_mode
+from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID
 
 C172 = envelope_for("c172p")
 HZ = 20.0

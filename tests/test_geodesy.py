@@ -4,14 +4,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aircraft.local_frame import (
+from contract.geodesy import (
     WGS84_ECCENTRICITY_SQ,
     LocalFrame,
     ecef_to_geodetic,
     ecef_to_ned_rotation,
     geodetic_to_ecef,
 )
-from sitl.bridge.geodesy import degrees_e7, geodetic_to_ned, ned_to_geodetic, radii_of_curvature_m
+from contract.geodesy import degrees_e7, geodetic_to_ned, ned_to_geodetic, radii_of_curvature_m
 
 HOME = (47.397742, 8.545594)
 

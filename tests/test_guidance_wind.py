@@ -1,10 +1,10 @@
-"""guidance.wind: the WIND convention, the air-relative track and the wind estimate."""
+"""guidance.motion.wind: the WIND convention, the air-relative track and the wind estimate."""
 
 import math
 
 import pytest
 
-from guidance.wind import (
+from guidance.motion.wind import (
     ARDUPILOT_WIND_JUMP_MPS,
     ARDUPILOT_WIND_TIME_CONSTANT_S,
     WindEstimator,
@@ -43,7 +43,7 @@ def test_wind_from_message_gives_where_the_air_blows_to(direction_deg, expected)
 
 
 def test_wind_from_message_inverts_the_bridges_encoding():
-    # the bridge writes direction = atan2(-w_e, -w_n) (sitl/bridge/telemetry.py, docs/mavlink.md)
+    # the bridge writes direction = atan2(-w_e, -w_n) (sitl/arduplane/telemetry.py, docs/mavlink.md)
     wind = (3.0, -4.0)
     direction = math.degrees(math.atan2(-wind[1], -wind[0]))
     assert wind_from_message(direction, math.hypot(*wind)) == pytest.approx(wind, abs=1e-12)

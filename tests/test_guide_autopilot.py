@@ -20,8 +20,8 @@ from arduplane_fake import (
     short_paper_mission,
 )
 
-from sitl.guide.autopilot import HandshakeError, Timing
-from sitl.mission.load import load_mission
+from guidance.guide.autopilot import HandshakeError, Timing
+from guidance.mission.load import load_mission
 
 
 def attitude_targets(fake: FakeArduPlane, system: int) -> list[tuple[int, object]]:

@@ -8,13 +8,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from aircraft.envelope import GRAVITY_MPS2 as AIRCRAFT_GRAVITY
-from guidance.bank import GRAVITY_MPS2, bank_command, coordinated_bank_rad, coordinated_turn_rate_rps
-from sitl.guide.arduplane import ROLL_ONLY_MASK, roll_quaternion
+from contract.envelope import GRAVITY_MPS2 as AIRCRAFT_GRAVITY
+from guidance.motion.bank import GRAVITY_MPS2, bank_command, coordinated_bank_rad, coordinated_turn_rate_rps
+from contract.wire.arduplane import ROLL_ONLY_TYPE_MASK
+from guidance.dialects.arduplane import roll_quaternion
 
 
 def test_the_bank_and_the_simulators_coordinated_turn_share_one_gravity():
-    # the bridge flies a bank as omega = g tan(phi) / v with aircraft/envelope.py's g: any other
+    # the bridge flies a bank as omega = g tan(phi) / v with contract/envelope.py's g: any other
     # value here would bias every turn by the ratio
     assert GRAVITY_MPS2 == AIRCRAFT_GRAVITY
 
@@ -65,8 +66,8 @@ def _arduplane_reads(type_mask: int) -> set[str]:
 
 
 def test_the_mask_is_what_arduplane_reads_as_roll_only():
-    assert ROLL_ONLY_MASK == 0xC6
-    assert _arduplane_reads(ROLL_ONLY_MASK) == {"roll"}
+    assert ROLL_ONLY_TYPE_MASK == 0xC6
+    assert _arduplane_reads(ROLL_ONLY_TYPE_MASK) == {"roll"}
     # and the reading itself: a cleared attitude bit takes every angle, as the source says
     assert _arduplane_reads(0x00) == {"roll", "pitch", "yaw", "throttle"}
 

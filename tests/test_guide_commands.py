@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from guidance.controller import GuidanceCommand
-from sitl.guide.arduplane import ArduPlane
-from sitl.guide.commands import AircraftOutput, AirspeedRule, AirspeedSender
-from sitl.guide.dialect import Limits
-from sitl.wire.dialect import mavlink
+from guidance.law.controller import GuidanceCommand
+from guidance.dialects.arduplane import ArduPlane
+from guidance.guide.commands import AircraftOutput, AirspeedRule, AirspeedSender
+from guidance.dialects.seam import Limits
+from contract.wire.dialect import mavlink
 
 LIMITS = Limits(math.radians(45.0), 30.0, 65.0)
 RULE = AirspeedRule(deadband_fraction=0.001, refresh_s=1.0)

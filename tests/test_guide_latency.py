@@ -1,5 +1,5 @@
 """Telemetry by its own time, its ages and the link's delay, stale parents, and the motions
-predicted to when the commands act (sitl.guide.telemetry, sitl.guide.latency; docs/paper.md §10)."""
+predicted to when the commands act (guidance.guide.telemetry, guidance.guide.latency; docs/paper.md §10)."""
 
 import math
 from dataclasses import replace
@@ -9,19 +9,19 @@ import pytest
 
 from aircraft.unicycle import Unicycle
 from aircraft.vehicle import VehicleCommand
-from guidance.adjoint import Offset
-from guidance.controller import FormationController, FormationSpec
-from guidance.formation import Motion, follower_target
-from guidance.prediction import predict_motion
-from guidance.profile import LeaderProfile, Segment
-from guidance.saturation import Saturation, SaturationKind
-from guidance.tracker import TrackerGains
-from guidance.tree import FormationTree, Member
-from sitl.guide.latency import DELAY_BOUND_S, STALE_S, LatencyCompensation
-from sitl.guide.recorder import GuideResult
-from sitl.guide.telemetry import AircraftTelemetry, WindSource
+from guidance.law.adjoint import Offset
+from guidance.law.controller import FormationController, FormationSpec
+from guidance.law.formation import Motion, follower_target
+from guidance.motion.prediction import predict_motion
+from guidance.law.profile import LeaderProfile, Segment
+from guidance.law.saturation import Saturation, SaturationKind
+from guidance.law.tracker import TrackerGains
+from guidance.law.tree import FormationTree, Member
+from guidance.guide.latency import DELAY_BOUND_S, STALE_S, LatencyCompensation
+from guidance.guide.recorder import GuideResult
+from guidance.guide.telemetry import AircraftTelemetry, WindSource
 from sitl.inprocess.loop import motion_of
-from sitl.wire.dialect import mavlink
+from contract.wire.dialect import mavlink
 
 V_MPS, W_RPS = 45.0, 0.0785
 

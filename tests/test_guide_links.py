@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from sitl.guide.links import FastUdpLink, LinkError, LinkSpec, PymavlinkLink, open_link, parse_link, plan_connections
-from sitl.wire.dialect import mavlink
+from guidance.guide.links import FastUdpLink, LinkError, LinkSpec, PymavlinkLink, open_link, parse_link, plan_connections
+from contract.wire.dialect import mavlink
 
 NAMES = ["lead", "left", "right"]
 PAPER = str(Path(__file__).resolve().parents[1] / "missions" / "paper_example.toml")

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from arduplane_fake import ROOT, VehicleArduPlane
 
-from sitl.guide.client import GuidanceClient
-from sitl.mission.load import load_mission
+from guidance.guide.client import GuidanceClient
+from guidance.mission.load import load_mission
 
 PARAMS = {"ROLL_LIMIT_DEG": 45.0, "AIRSPEED_MIN": 0.0, "AIRSPEED_MAX": 100.0}
 

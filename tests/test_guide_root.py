@@ -6,11 +6,11 @@ import random
 
 import pytest
 
-from guidance.profile import LeaderProfile, Segment
-from guidance.root import RootHeadingHold
-from guidance.saturation import Saturation, SaturationKind
-from guidance.se2 import wrap_angle
-from guidance.tracker import TrackerGains
+from guidance.law.profile import LeaderProfile, Segment
+from guidance.law.root import RootHeadingHold
+from guidance.law.saturation import Saturation, SaturationKind
+from guidance.law.se2 import wrap_angle
+from guidance.law.tracker import TrackerGains
 
 GAINS = TrackerGains(5.0, 0.15, heading_saturation=Saturation(SaturationKind.TANH, 1.0))
 

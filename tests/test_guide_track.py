@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from guidance.track import TrackRateEstimator
-from sitl.guide.telemetry import TRACK_RATE_WINDOW_S, AircraftTelemetry
-from sitl.wire.dialect import mavlink
+from guidance.motion.track import TrackRateEstimator
+from guidance.guide.telemetry import TRACK_RATE_WINDOW_S, AircraftTelemetry
+from contract.wire.dialect import mavlink
 
 
 def _circle(times_s, speed_mps, turn_rate_rps, course0_rad):

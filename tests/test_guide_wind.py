@@ -1,5 +1,5 @@
 """The guidance's wind: WIND, the estimate, none or WIND with the nose's gusts
-(guidance.wind.WindSource), the
+(guidance.motion.wind.WindSource), the
 air-relative track it gives as heading, and what guidance.npz records of it."""
 
 import math
@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from aircraft.unicycle import Unicycle
-from guidance.se2 import wrap_angle
-from guidance.wind import GUST_BIAS_TIME_CONSTANT_S, air_track_rad
-from sitl.guide.recorder import UNSEEN_SOURCE, GuideRecorder
-from sitl.guide.telemetry import AircraftTelemetry, WindObservation, WindSource, WindUsed
+from guidance.law.se2 import wrap_angle
+from guidance.motion.wind import GUST_BIAS_TIME_CONSTANT_S, air_track_rad
+from guidance.guide.recorder import UNSEEN_SOURCE, GuideRecorder
+from guidance.guide.telemetry import AircraftTelemetry, WindObservation, WindSource, WindUsed
 from sitl.inprocess.loop import motion_of
-from sitl.mission.load import load_mission
-from sitl.wire.dialect import mavlink
+from guidance.mission.load import load_mission
+from contract.wire.dialect import mavlink
 from tests.helpers import quick_mission
 
 AIRSPEED_MPS = 40.0
@@ -321,7 +321,7 @@ def test_gusts_without_a_fresh_wind_message_fly_as_auto():
 
 @pytest.mark.parametrize(("option", "expected"), [(None, WindSource.GUSTS), ("auto", WindSource.AUTO)])
 def test_the_mission_says_where_the_wind_comes_from_and_the_option_overrides_it(option, expected):
-    from sitl.guide.links import plan_connections
+    from guidance.guide.links import plan_connections
     from sitl.runs.assembly import guidance_client
 
     mission = load_mission(Path(__file__).resolve().parents[1] / "missions" / "circle_turbulence_c172p.toml")

@@ -1,10 +1,10 @@
-"""guidance.wind.GustWind: the WIND message's wind with the gusts it lags filled in from the nose."""
+"""guidance.motion.wind.GustWind: the WIND message's wind with the gusts it lags filled in from the nose."""
 
 import math
 
 import pytest
 
-from guidance.wind import GUST_BIAS_TIME_CONSTANT_S, GustWind
+from guidance.motion.wind import GUST_BIAS_TIME_CONSTANT_S, GustWind
 
 AIRSPEED_MPS = 50.0
 SIDESLIP_RAD = math.radians(1.0)
@@ -16,7 +16,7 @@ DT_S = 0.1
 def nose_wind(true_wind, track_rad, sideslip_rad=SIDESLIP_RAD):
     """The nose's wind sample of an aircraft flying AIRSPEED_MPS along ``track_rad`` through
     ``true_wind``, its nose ``sideslip_rad`` off the track: ground velocity less the airspeed
-    along the nose (guidance.wind.WindEstimator.sample)."""
+    along the nose (guidance.motion.wind.WindEstimator.sample)."""
     yaw = track_rad - sideslip_rad
     ground = (AIRSPEED_MPS * math.cos(track_rad) + true_wind[0], AIRSPEED_MPS * math.sin(track_rad) + true_wind[1])
     return (ground[0] - AIRSPEED_MPS * math.cos(yaw), ground[1] - AIRSPEED_MPS * math.sin(yaw)), yaw

@@ -16,12 +16,12 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.truth import load_truth
-from sitl.drills.forge import FORGED, GARBAGE, Forge, ForgeConfig, Kind, kinds_of
-from sitl.drills.hostile import HostileConfig, hostile_peer
+from sitl.records.truth import load_truth
+from forge import FORGED, GARBAGE, Forge, ForgeConfig, Kind, kinds_of
+from hostile import HostileConfig, hostile_peer
 
 #: The message types each forged kind is sent as.
 TYPES = {

@@ -1,4 +1,4 @@
-"""The in-process transport (sitl/runs/in_process.py, sitl/wire/memory.py) flies what
+"""The in-process transport (sitl/runs/in_process.py, contract/wire/memory.py) flies what
 `formation run` flies over MAVLink on loopback UDP.
 
 Both paths run the same bridge and the same guidance client in lockstep, and a lockstep
@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 
 from sitl.bridge.loop import Bridge
-from sitl.guide.client import GuidanceClient
-from sitl.guide.links import LinkSpec
-from sitl.mission.load import load_mission
+from guidance.guide.client import GuidanceClient
+from guidance.guide.links import LinkSpec
+from guidance.mission.load import load_mission
 from sitl.runs.in_process import run_mission_in_process
 from sitl.runs.orchestrate import RunError, run_mission, write_fresh_key
-from sitl.wire.memory import GUIDANCE_ADDRESS, MemoryPipe, PipeClosedError
+from contract.wire.memory import GUIDANCE_ADDRESS, MemoryPipe, PipeClosedError
 
 from helpers import UNICYCLE_PAIR, short_mission
 

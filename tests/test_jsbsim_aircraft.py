@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from aircraft.envelope import GRAVITY_MPS2, envelope_for
+from contract.envelope import GRAVITY_MPS2, envelope_for
 from aircraft.jsbsim_aircraft import JSBSimAircraft, TrimError
 from aircraft.jsbsim_loader import jsbsim_root
 from aircraft.vehicle import VehicleCommand
@@ -163,7 +163,7 @@ def test_step_responses_settle(record_property):
 
 def test_altitude_steps_follow_the_climb_rate_limit():
     aircraft = JSBSimAircraft("t", airspeed_mps=45.0, altitude_m=300.0)
-    max_climb_mps = aircraft.envelope.max_climb_rate_mps
+    max_climb_mps = contract.envelope.max_climb_rate_mps
     states = fly(aircraft, VehicleCommand(45.0, 0.0, 360.0), 40.0)
     # The limit applies to the climb-rate command; the response overshoots it by ~10 %.
     assert max(s.climb_rate_mps for s in states) <= max_climb_mps + 0.5
@@ -231,14 +231,14 @@ def test_c172p_holds_a_bank_command_with_airspeed_and_altitude(airspeed_mps):
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_a_bank_beyond_the_roll_limit_is_held_at_the_limit(sign):
     aircraft = JSBSimAircraft("t", airspeed_mps=45.0, altitude_m=300.0)
-    limit_rad = aircraft.envelope.max_bank_rad
+    limit_rad = contract.envelope.max_bank_rad
     assert limit_rad == pytest.approx(math.radians(45.0))
     states = fly(aircraft, bank_command(45.0, sign * 70.0), 20.0)
     assert states[-1].flown.bank_clamped and states[-1].flown.bank_rad == sign * limit_rad
     steady = states[-40:]
     # Measured at the limit: bank within 0.007 deg, track rate 1.1 % below g tan(45 deg)/v.
     assert max(abs(s.bank_rad - sign * limit_rad) for s in steady) <= BANK_HOLD_TOLERANCE_RAD
-    max_rate = sign * aircraft.envelope.max_turn_rate_rps(45.0)
+    max_rate = sign * contract.envelope.max_turn_rate_rps(45.0)
     assert max(abs(s.turn_rate_rps / max_rate - 1.0) for s in steady) <= BANK_TURN_RATE_TOLERANCE
     assert max(abs(s.altitude_m - 300.0) for s in states) <= BANK_ALTITUDE_TOLERANCE_M
 

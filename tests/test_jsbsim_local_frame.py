@@ -1,4 +1,4 @@
-"""The NED frame about home used by the JSBSim aircraft (aircraft/local_frame.py).
+"""The NED frame about home used by the JSBSim aircraft (contract/geodesy.py).
 
 Exact references: the WGS84 meridian arc by numerical quadrature, and the heading of a
 direction projected onto the home tangent plane. No JSBSim needed.
@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from aircraft.local_frame import (
+from contract.geodesy import (
     WGS84_ECCENTRICITY_SQ,
     WGS84_SEMI_MAJOR_AXIS_M,
     LocalFrame,

@@ -14,7 +14,7 @@ import random
 
 import pytest
 
-from aircraft.envelope import Envelope, envelope_for
+from contract.envelope import Envelope, envelope_for
 from aircraft.jsbsim_aircraft import JSBSimAircraft
 from aircraft.vehicle import VehicleCommand
 
@@ -93,7 +93,7 @@ CASES = [
 def test_hostile_commands_never_stall_or_crash(model, airspeed_mps, altitude_m):
     aircraft = JSBSimAircraft("h", model=model, airspeed_mps=airspeed_mps, altitude_m=altitude_m)
     worst = fly_sequence(aircraft, hostile_sequence(airspeed_mps, altitude_m))
-    env = aircraft.envelope
+    env = contract.envelope
     assert worst["airspeed_mps"] >= env.stall_airspeed_mps
     assert worst["height_m"] > 20.0
     # Bank: the envelope's limit plus the autopilot's 5 deg margin and a small overshoot.
@@ -105,7 +105,7 @@ def test_hostile_commands_never_stall_or_crash(model, airspeed_mps, altitude_m):
 def test_random_command_sequences_never_stall(model, airspeed_mps, altitude_m, seed):
     aircraft = JSBSimAircraft("r", model=model, airspeed_mps=airspeed_mps, altitude_m=altitude_m)
     worst = fly_sequence(aircraft, random_sequence(seed, airspeed_mps, altitude_m))
-    assert worst["airspeed_mps"] >= aircraft.envelope.stall_airspeed_mps
+    assert worst["airspeed_mps"] >= contract.envelope.stall_airspeed_mps
     assert worst["height_m"] > 20.0
 
 
@@ -152,7 +152,7 @@ def test_hostile_bank_commands_never_stall_or_crash(model, airspeed_mps, altitud
     worst = fly_bank_sequence(aircraft, hostile_bank_sequence(airspeed_mps, altitude_m))
     # Measured: slowest 28.0 / 30.5 m/s (c172p, stall 25.0), 20.1 / 20.8 m/s (J3Cub, stall
     # 17.6); lowest 24.6-25.2 m above ground from 150 m; at most 1.3 deg past the roll limit.
-    env = aircraft.envelope
+    env = contract.envelope
     assert worst["airspeed_mps"] >= env.stall_airspeed_mps
     assert worst["height_m"] > 20.0
     assert worst["bank_rad"] < env.max_bank_rad + math.radians(10.0)  # as for turn-rate commands

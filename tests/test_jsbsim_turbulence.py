@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.atmosphere import Gust, Turbulence
+from contract.atmosphere import Gust, Turbulence
 from aircraft.autopilot_tuning import tuning_for, turbulence_floor_mps
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.jsbsim_aircraft import FT_M, JSBSimAircraft
-from aircraft.local_frame import DEFAULT_HOME
+from contract.geodesy import DEFAULT_HOME
 from aircraft.vehicle import VehicleCommand
 
 pytestmark = pytest.mark.jsbsim

@@ -1,4 +1,4 @@
-"""Leader loss over MAVLink: liveness (sitl/guide/liveness.py), the mission's keys, a
+"""Leader loss over MAVLink: liveness (guidance/guide/liveness.py), the mission's keys, a
 released aircraft commanded again, and end to end on missions/strict_tree_c172p.toml: a
 mid-tree parent and then the flown root taken out of GUIDED by a ground station and put
 back (docs/leader-loss.md)."""
@@ -16,10 +16,10 @@ from arduplane_fake import GUIDED, RTL, FakeArduPlane, apm, fly, short_paper_mis
 from ground_station import fly_with_ground_station
 from test_mission import BASE
 
-from sitl.bridge.modes import Mode
-from sitl.bridge.truth import load_truth
-from sitl.guide.autopilot import Phase
-from sitl.guide.liveness import (
+from contract.wire.arduplane import Mode
+from sitl.records.truth import load_truth
+from guidance.guide.autopilot import Phase
+from guidance.guide.liveness import (
     DEFAULT_PARENT_TIMEOUT_S,
     ENGINE_OUT_DEFICIT_M,
     ENGINE_OUT_HOLD_S,
@@ -27,8 +27,8 @@ from sitl.guide.liveness import (
     ENGINE_OUT_THROTTLE_PCT,
     Liveness,
 )
-from sitl.guide.telemetry import AircraftTelemetry
-from sitl.mission.load import MissionError, load_mission, parse_mission
+from guidance.guide.telemetry import AircraftTelemetry
+from guidance.mission.load import MissionError, load_mission, parse_mission
 from sitl.runs.summary import summarize
 from sitl.runs.tracks import effective_distances, load_guidance_record, member_tracks, relative_positions
 

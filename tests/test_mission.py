@@ -9,15 +9,15 @@ from pathlib import Path
 
 import pytest
 
-from aircraft.local_frame import DEFAULT_HOME
-from guidance.adjoint import Offset, adjoint_velocity
-from guidance.formation import FormationType
-from guidance.saturation import Saturation
-from guidance.tracker import TrackerGains
-from guidance.wind import WindSource
-from sitl.bridge.clock import Clock
-from sitl.mission.load import MissionError, load_mission, parse_mission
-from sitl.mission.schema import Rates, SitlSettings
+from contract.geodesy import DEFAULT_HOME
+from guidance.law.adjoint import Offset, adjoint_velocity
+from guidance.law.formation import FormationType
+from guidance.law.saturation import Saturation
+from guidance.law.tracker import TrackerGains
+from guidance.motion.wind import WindSource
+from contract.clock import Clock
+from guidance.mission.load import MissionError, load_mission, parse_mission
+from guidance.mission.schema import Rates, SitlSettings
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -298,7 +298,7 @@ def test_validate_prints_each_vehicles_mavlink_system_id(capsys):
     # the guidance finds aircraft by system id (flown leader first, then file order), so a
     # user setting up real autopilots reads them off `formation validate`
     from sitl.cli import main
-    from sitl.mission.load import load_mission
+    from guidance.mission.load import load_mission
 
     path = ROOT / "missions" / "strict_tree_c172p.toml"
     assert main(["validate", str(path)]) == 0

@@ -1,5 +1,5 @@
 """The formation law itself keeps every follower's commanded airspeed positive and inside
-the range :func:`guidance.formation.airspeed_bounds` proves, on every shipped mission,
+the range :func:`guidance.law.formation.airspeed_bounds` proves, on every shipped mission,
 and the bridge flies every airspeed command as sent, with no clamp on either side.
 
 The bridge clamps airspeed to the aircraft's envelope (a 30 m/s floor for the c172p), and
@@ -24,8 +24,8 @@ import numpy as np
 import pytest
 from flights import MISSIONS, SHIPPED, Flight
 
-from guidance.formation import steady_velocities
-from sitl.mission.load import UNICYCLE, load_mission
+from guidance.law.formation import steady_velocities
+from guidance.mission.load import UNICYCLE, load_mission
 
 pytestmark = pytest.mark.sitl
 

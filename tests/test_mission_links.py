@@ -1,4 +1,4 @@
-"""A mission's [link] and [[faults]] (sitl/mission/links.py): read into the bridge's link
+"""A mission's [link] and [[faults]] (guidance/mission/links.py): read into the bridge's link
 model and faults, every mistake named by file, key and what was expected, and the
 command line's --link, --fault and --mute refused in one line with exit code 2."""
 
@@ -7,11 +7,11 @@ import json
 
 import pytest
 
-from sitl.bridge.faults import Fault, FaultKind
-from sitl.bridge.radio import Direction, LinkQuality
+from contract.faults import Fault, FaultKind
+from contract.links import Direction, LinkQuality
 from sitl.cli import main
-from sitl.mission.load import MissionError, parse_mission
-from sitl.mission.schema import FAULT_KEYS, LINK_KEYS
+from guidance.mission.load import MissionError, parse_mission
+from guidance.mission.schema import FAULT_KEYS, LINK_KEYS
 from tests.test_mission import BASE
 from tests.test_run_failures import pair_mission
 

@@ -8,15 +8,15 @@ from pathlib import Path
 
 import pytest
 
-from aircraft.atmosphere import Gust, Turbulence
+from contract.atmosphere import Gust, Turbulence
 from aircraft.autopilot_tuning import turbulence_floor_mps
-from aircraft.envelope import envelope_for
-from aircraft.local_frame import DEFAULT_HOME
-from guidance.controller import LeaderFrame
-from guidance.formation import airspeed_bounds
-from sitl.mission.load import MissionError, load_mission, parse_mission
-from sitl.mission.schema import Mission, MissionGust, WindSpec
-from sitl.mission.tables import MAX_SEED, LeaderTable
+from contract.envelope import envelope_for
+from contract.geodesy import DEFAULT_HOME
+from guidance.law.controller import LeaderFrame
+from guidance.law.formation import airspeed_bounds
+from guidance.mission.load import MissionError, load_mission, parse_mission
+from guidance.mission.schema import Mission, MissionGust, WindSpec
+from guidance.mission.tables import MAX_SEED, LeaderTable
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -192,7 +192,7 @@ def test_a_gust_starting_after_the_mission_is_refused():
 
 
 def test_a_ramp_longer_than_half_the_gust():
-    # the gust rises over ramp_s and falls over ramp_s (aircraft.atmosphere.Gust)
+    # the gust rises over ramp_s and falls over ramp_s (contract.atmosphere.Gust)
     assert only(gusts(gust(duration_s=4.0, ramp_s=2.5))) == (
         "wind.gusts[0].ramp_s",
         "expected at most half of duration_s (2): the gust rises and falls over ramp_s each, got 2.5",
@@ -292,7 +292,7 @@ def parts(adjoint_mps: float) -> str:
 def test_a_wind_that_takes_the_followers_below_the_envelope_is_refused():
     # 7.2 N, 9.6 E: 12 m/s. Behind a ground leader the air velocity is the adjoint velocity
     # less the wind, so the commanded airspeed reaches v_tilde - ||w|| - k1 sup||sigma||
-    # (docs/paper.md §4, §8; guidance.formation.airspeed_bounds): 45 - 12 - 5 = 28 m/s,
+    # (docs/paper.md §4, §8; guidance.law.formation.airspeed_bounds): 45 - 12 - 5 = 28 m/s,
     # 2 m/s below the c172p's 30 m/s floor (aircraft/envelopes.toml).
     wind_mps = math.hypot(7.2, 9.6)
     low_mps = V0_MPS - wind_mps - K1_MPS

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from aircraft.unicycle import Unicycle
-from guidance.adjoint import Offset
-from guidance.controller import FormationSpec
-from guidance.profile import LeaderProfile, Segment
-from guidance.saturation import Saturation, SaturationKind
-from guidance.se2 import Pose, compose, relative
-from guidance.tracker import TrackerGains
-from guidance.tree import FormationTree, Member
+from guidance.law.adjoint import Offset
+from guidance.law.controller import FormationSpec
+from guidance.law.profile import LeaderProfile, Segment
+from guidance.law.saturation import Saturation, SaturationKind
+from guidance.law.se2 import Pose, compose, relative
+from guidance.law.tracker import TrackerGains
+from guidance.law.tree import FormationTree, Member
 from sitl.inprocess import paper_example
 from sitl.inprocess.loop import simulate
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from sitl.cli import main
-from sitl.mission.load import load_mission
+from guidance.mission.load import load_mission
 from sitl.runs.orchestrate import run_mission
-from sitl.runs.plot import FIGURES
+from sitl.plots.run import FIGURES
 
 from helpers import short_mission
 

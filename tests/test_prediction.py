@@ -1,4 +1,4 @@
-"""A motion moved forward along the unicycle of eq. (1) (guidance.prediction), and the rate
+"""A motion moved forward along the unicycle of eq. (1) (guidance.motion.prediction), and the rate
 estimators on the irregular, gappy and duplicated samples a lossy link delivers."""
 
 import math
@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from guidance.formation import Motion
-from guidance.prediction import predict_motion
-from guidance.rates import RateEstimator
-from guidance.se2 import wrap_angle
-from guidance.track import TrackRateEstimator
+from guidance.law.formation import Motion
+from guidance.motion.prediction import predict_motion
+from guidance.motion.rates import RateEstimator
+from guidance.law.se2 import wrap_angle
+from guidance.motion.track import TrackRateEstimator
 
 V_MPS, W_RPS = 45.0, 0.12
 

@@ -1,4 +1,4 @@
-"""The radio (sitl/bridge/radio.py, docs/links-and-faults.md): how its settings resolve,
+"""The radio (sitl/radio/radio.py, docs/links-and-faults.md): how its settings resolve,
 its seeded draws, and what a bridge's client hears through it: losses at the rate asked
 for, delays of exactly the quantised number of ticks, reordering by jitter, the same
 bytes from the same seed, and no change at all on a perfect link."""
@@ -8,23 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.radio import (
-    Direction,
-    LinkCounts,
-    LinkLayer,
-    LinkModel,
-    LinkQuality,
-    LinkSettings,
-    Radio,
-    Verdict,
-    parse_link_text,
-)
-from sitl.bridge.truth import ARRAY_FIELDS, load_truth
-from sitl.guide.scripted import change_speed, fly_scripted, roll_target
-from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
+from sitl.radio.radio import LinkCounts, Radio, Verdict
+from contract.links import Direction, LinkLayer, LinkModel, LinkQuality, LinkSettings, parse_link_text
+from sitl.records.truth import ARRAY_FIELDS, load_truth
+from scripted import change_speed, fly_scripted, roll_target
+from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
 
 C172 = envelope_for("c172p")
 HZ = 20.0

@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from guidance.adjoint import Offset
-from guidance.controller import FormationController, FormationSpec
-from guidance.formation import Motion
-from guidance.profile import LeaderProfile
-from guidance.rates import RateEstimator
-from guidance.tracker import TrackerGains
-from guidance.tree import FormationTree, Member
+from guidance.law.adjoint import Offset
+from guidance.law.controller import FormationController, FormationSpec
+from guidance.law.formation import Motion
+from guidance.law.profile import LeaderProfile
+from guidance.motion.rates import RateEstimator
+from guidance.law.tracker import TrackerGains
+from guidance.law.tree import FormationTree, Member
 
 
 def test_slope_of_a_line_is_exact_and_noise_is_averaged():

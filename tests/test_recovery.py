@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from sitl.bridge.truth import load_truth
+from sitl.records.truth import load_truth
 from sitl.cli import main
-from sitl.mission.load import load_mission
+from guidance.mission.load import load_mission
 from sitl.runs.recovery import faults_from_events
 from sitl.runs.tracks import member_tracks, target_distances
 
@@ -67,7 +67,7 @@ def test_a_run_whose_follower_is_not_back_by_the_end_fails_the_recovered_check(t
 @pytest.mark.sitl
 def test_over_a_late_link_the_heartbeat_sent_before_the_switch_releases_nothing(tmp_path, capsys):
     # 0.5 s each way: the HEARTBEAT still in LOITER, sent just before the switch to GUIDED,
-    # comes after the switch's COMMAND_ACK (sitl/guide/autopilot.py MODE_SETTLE_S). A 10 m
+    # comes after the switch's COMMAND_ACK (guidance/guide/autopilot.py MODE_SETTLE_S). A 10 m
     # length scale keeps the loop's bandwidth, k1 / L = 0.15 rad/s, well inside what a
     # second of round trip allows (at L = 1 m, 1.5 rad/s, the wingman never settles).
     path = tmp_path / "pair.toml"

@@ -1,15 +1,15 @@
-"""Re-parenting without I/O (guidance/reparent.py): composed offsets, chains, a lost root
+"""Re-parenting without I/O (guidance/law/reparent.py): composed offsets, chains, a lost root
 and its successor, returns with hysteresis, and the controller flying the links."""
 
 import math
 
 import pytest
 
-from guidance.adjoint import Offset, task_pose, theta_bar
-from guidance.controller import FormationController, FormationSpec
-from guidance.formation import Motion, follower_target, steady_velocities
-from guidance.profile import LeaderProfile, ProfileSample, Segment
-from guidance.reparent import (
+from guidance.law.adjoint import Offset, task_pose, theta_bar
+from guidance.law.controller import FormationController, FormationSpec
+from guidance.law.formation import Motion, follower_target, steady_velocities
+from guidance.law.profile import LeaderProfile, ProfileSample, Segment
+from guidance.law.reparent import (
     PROFILE,
     REJOIN_HOLD_S,
     Reparenter,
@@ -18,10 +18,10 @@ from guidance.reparent import (
     slot_poses,
     successor_order,
 )
-from guidance.saturation import Saturation, SaturationKind
-from guidance.se2 import Pose, compose, relative
-from guidance.tracker import TrackerGains
-from guidance.tree import FormationTree, Member
+from guidance.law.saturation import Saturation, SaturationKind
+from guidance.law.se2 import Pose, compose, relative
+from guidance.law.tracker import TrackerGains
+from guidance.law.tree import FormationTree, Member
 
 # the depth-2 tree of missions/strict_tree_c172p.toml, and one more level below left_outer
 STRICT = ProfileSample(45.0, math.radians(4.0))

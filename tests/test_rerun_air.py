@@ -12,11 +12,11 @@ import pytest
 from constructed import vehicle_state
 from test_summary_stats import FORWARD_M, RIGHT_M, SIDESLIP_RAD, SPEED_MPS, TURN_RPS, VIRTUAL, circle, pair_mission
 
-from aircraft.envelope import FlownCommand
+from contract.envelope import FlownCommand
 from aircraft.vehicle import VehicleState
-from guidance.controller import LeaderFrame
-from sitl.mission.load import load_mission
-from sitl.mission.schema import WindSpec
+from guidance.law.controller import LeaderFrame
+from guidance.mission.load import load_mission
+from guidance.mission.schema import WindSpec
 from sitl.viewer.logger import RerunLogger
 from sitl.viewer.output import RerunOutput
 from sitl.viewer.reading import read_recording

@@ -7,7 +7,7 @@ import io
 import pytest
 
 from sitl.cli import main
-from sitl.mission.load import load_mission
+from guidance.mission.load import load_mission
 from sitl.runs.orchestrate import logging_overhead, run_mission
 from sitl.runs.progress import ProgressBar, ProgressFile, format_progress, read_progress
 from sitl.viewer.reading import read_recording

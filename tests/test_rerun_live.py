@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sitl.bridge.truth import load_truth
-from sitl.mission.load import load_mission
+from sitl.records.truth import load_truth
+from guidance.mission.load import load_mission
 from sitl.runs.orchestrate import run_mission
 from sitl.viewer.output import RerunOutput, viewer_listening
 from sitl.viewer.reading import read_recording

@@ -17,8 +17,8 @@ import pytest
 from constructed import vehicle_state
 
 from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState
-from sitl.bridge.truth import Truth, load_truth
-from sitl.mission.load import Mission, load_mission
+from sitl.records.truth import Truth, load_truth
+from guidance.mission.load import Mission, load_mission
 from sitl.runs.orchestrate import run_mission
 from sitl.viewer.logger import RerunLogger
 from sitl.viewer.output import RerunOutput
@@ -145,7 +145,7 @@ def test_commands_are_what_guidance_sent(circle_run):
     is in GUIDED (commanded_bank_rad NaN: no bank sent yet) it flies its own LOITER, so
     only the ticks after a bank was sent are the guidance's. The airspeed asked for is the
     GUIDED_CHANGE_SPEED in force (sent_airspeed_mps), which follows the law's airspeed
-    within the guidance's deadband (sitl/guide/commands.py), not every tick's value."""
+    within the guidance's deadband (guidance/guide/commands.py), not every tick's value."""
     _, out, recording = circle_run
     with np.load(out / "guidance.npz") as g:
         names, commanded = list(g["names"]), g["commanded_airspeed_mps"]
@@ -161,7 +161,7 @@ def test_commands_are_what_guidance_sent(circle_run):
         # the deadband is 0.05 % of the airspeed (AirspeedRule.deadband_fraction)
         np.testing.assert_allclose(airspeed[1:][sent], commanded[:len(airspeed) - 1, k][sent], rtol=1e-3)
         # the turn rate asked for is the bank's coordinated turn g tan(phi) / v at the airspeed in
-        # force: the bank is atan(v omega / (kappa g)) (guidance.bank), so its v omega is the law's
+        # force: the bank is atan(v omega / (kappa g)) (guidance.motion.bank), so its v omega is the law's
         # over the turn efficiency kappa, omega within the deadband and kappa of it
         law_v, law_w = commanded[:len(turn) - 1, k][sent], commanded_turn[:len(turn) - 1, k][sent]
         efficiency = kappa[:len(turn) - 1, k][sent]

@@ -17,10 +17,10 @@ from pathlib import Path
 import pytest
 from constructed import vehicle_state
 
-from aircraft.envelope import FlownCommand
-from sitl.bridge.truth import TruthRecorder
+from contract.envelope import FlownCommand
+from sitl.records.truth import TruthRecorder
 from sitl.cli import main
-from sitl.mission.load import load_mission
+from guidance.mission.load import load_mission
 from sitl.runs import orchestrate
 from sitl.runs.summary import CRASH_HEIGHT_M, summarize
 

@@ -8,7 +8,7 @@ import warnings
 
 import pytest
 
-from sitl.mission.load import load_mission
+from guidance.mission.load import load_mission
 from sitl.runs.orchestrate import RunError, run_mission
 
 from helpers import short_mission

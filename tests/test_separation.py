@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aircraft.envelope import wingspan_m
-from sitl.bridge.truth import Truth
+from contract.envelope import wingspan_m
+from sitl.records.truth import Truth
 from sitl.cli import main
-from sitl.mission.checks import closest_slots, default_min_separation_m, slot_poses
-from sitl.mission.load import MissionError, load_mission
+from guidance.mission.checks import closest_slots, default_min_separation_m, slot_poses
+from guidance.mission.load import MissionError, load_mission
 from sitl.runs.separation import closest_approach
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"

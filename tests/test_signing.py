@@ -11,19 +11,19 @@ import stat
 import numpy as np
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
-from sitl.bridge.modes import Mode
-from sitl.bridge.truth import load_truth
+from contract.wire.arduplane import Mode
+from sitl.records.truth import load_truth
 from sitl.cli import main
-from sitl.guide.scripted import GUIDED, RTL, ScriptedClient, roll_target, set_mode
-from sitl.mission.load import MissionError, load_mission
+from scripted import GUIDED, RTL, ScriptedClient, roll_target, set_mode
+from guidance.mission.load import MissionError, load_mission
 from sitl.runs.orchestrate import KEY_NAME, run_mission
-from sitl.wire.dialect import encoder, mavlink
-from sitl.wire.framing import decode_datagram, framer, pack
-from sitl.wire.signing import (
+from contract.wire.dialect import encoder, mavlink
+from contract.wire.framing import decode_datagram, framer, pack
+from contract.wire.signing import (
     NEW_STREAM_WINDOW,
     KeyFileError,
     Signer,

@@ -5,10 +5,10 @@ sends; a plan without a key signs nothing."""
 import select
 import socket
 
-from sitl.guide.links import PymavlinkLink, open_link, plan_connections
-from sitl.wire.dialect import encoder, mavlink
-from sitl.wire.framing import pack
-from sitl.wire.signing import Signer, key_from_passphrase, wall_stamp
+from guidance.guide.links import PymavlinkLink, open_link, plan_connections
+from contract.wire.dialect import encoder, mavlink
+from contract.wire.framing import pack
+from contract.wire.signing import Signer, key_from_passphrase, wall_stamp
 
 from helpers import pymavlink_receiver
 

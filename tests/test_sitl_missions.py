@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from sitl.bridge.attitude import euler_from_quaternion
+from sitl.arduplane.attitude import euler_from_quaternion
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
-from sitl.bridge.truth import load_truth
-from sitl.guide.arduplane import roll_quaternion
-from sitl.guide.client import GuidanceClient
-from sitl.mission.fleet import build_vehicles
-from sitl.mission.load import load_mission
+from sitl.records.truth import load_truth
+from guidance.dialects.arduplane import roll_quaternion
+from guidance.guide.client import GuidanceClient
+from sitl.runs.fleet import build_vehicles
+from guidance.mission.load import load_mission
 from sitl.runs.orchestrate import run_mission
 
 from helpers import short_mission
@@ -247,7 +247,7 @@ def fly_in_threads(mission, out: Path, hostile=None):
 def test_hostile_sender_changes_nothing_but_counters(tmp_path):
     import socket
 
-    from sitl.wire.dialect import encoder, mavlink
+    from contract.wire.dialect import encoder, mavlink
 
     mission = load_mission(MISSIONS / "paper_example.toml")
     mission = dataclasses.replace(mission, duration_s=60.0)

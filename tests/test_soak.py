@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from sitl.drills.hostile import hostile_peer
-from sitl.mission.load import load_mission
+from hostile import hostile_peer
+from guidance.mission.load import load_mission
 from sitl.runs.orchestrate import GUIDANCE_PORT_NAME, run_mission
 
 ROOT = Path(__file__).resolve().parent.parent

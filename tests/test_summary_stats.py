@@ -2,7 +2,7 @@
 statistics, the settled window, the wind entry and the wind errors of the guidance.
 
 Constructed truth records: a made-up flight is written where the bridge would write its
-record (:class:`sitl.bridge.truth.TruthRecorder`) and :func:`sitl.runs.summary.summarize`
+record (:class:`sitl.records.truth.TruthRecorder`) and :func:`sitl.runs.summary.summarize`
 reads it as it reads a flown run. The flight is flown in calm air, where the air-relative
 track is the course over ground, so it reads the same from a record with or without the
 ``track_rad`` column.
@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 from constructed import vehicle_state
 
-from aircraft.atmosphere import Gust, Turbulence
-from aircraft.envelope import FlownCommand
+from contract.atmosphere import Gust, Turbulence
+from contract.envelope import FlownCommand
 from aircraft.vehicle import VehicleState
-from guidance.controller import LeaderFrame
-from sitl.bridge.truth import TruthRecorder, load_truth
-from sitl.mission.load import load_mission
-from sitl.mission.schema import MissionGust, WindSpec
+from guidance.law.controller import LeaderFrame
+from sitl.records.truth import TruthRecorder, load_truth
+from guidance.mission.load import load_mission
+from guidance.mission.schema import MissionGust, WindSpec
 from sitl.runs.summary import WindSummary, summarize
 from sitl.runs.table import table
 from sitl.runs.tracks import (

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from sitl.bridge.config import BridgeConfig
-from sitl.guide.scripted import GUIDED, fly_scripted, roll_target, set_mode
-from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, encoder, mavlink
-from sitl.wire.framing import pack
-from sitl.wire.tlog import TlogWriter, tlog_timestamp_us
+from scripted import GUIDED, fly_scripted, roll_target, set_mode
+from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, encoder, mavlink
+from contract.wire.framing import pack
+from sitl.records.tlog import TlogWriter, tlog_timestamp_us
 
 START_UNIX_S = 1_767_225_600.0
 MAVLOGDUMP = Path(sys.executable).with_name("mavlogdump.py")

@@ -3,8 +3,8 @@ no cycles, unique names), each fault named with its vehicle."""
 
 import pytest
 
-from guidance.adjoint import Offset
-from guidance.tree import FormationTree, Member, TreeError
+from guidance.law.adjoint import Offset
+from guidance.law.tree import FormationTree, Member, TreeError
 
 OFF = Offset(-50.0, 50.0)
 

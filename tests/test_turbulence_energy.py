@@ -5,7 +5,7 @@ changes."""
 
 import pytest
 
-from aircraft.atmosphere import Turbulence
+from contract.atmosphere import Turbulence
 from aircraft.autopilot_tuning import speed_climb_gain, tuning_for
 from aircraft.jsbsim_aircraft import JSBSimAircraft
 from aircraft.vehicle import VehicleCommand

@@ -1,11 +1,11 @@
-"""The bank model's turn efficiency (guidance.bank.TurnEfficiency): kappa = omega_measured /
+"""The bank model's turn efficiency (guidance.motion.bank.TurnEfficiency): kappa = omega_measured /
 (g tan(phi_measured) / v), filtered, and the bank atan(v omega / (kappa g)) it gives."""
 
 import math
 
 import pytest
 
-from guidance.bank import GRAVITY_MPS2, TurnEfficiency, bank_command, coordinated_turn_rate_rps
+from guidance.motion.bank import GRAVITY_MPS2, TurnEfficiency, bank_command, coordinated_turn_rate_rps
 
 
 def feed(efficiency: TurnEfficiency, kappa: float, seconds: float, dt: float = 0.1, bank_rad: float = 0.35,

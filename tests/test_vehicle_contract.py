@@ -13,7 +13,7 @@ import math
 
 import pytest
 
-from aircraft.envelope import envelope_for
+from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
 from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState, steps_for
 

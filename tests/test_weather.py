@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from sitl.bridge.telemetry import EKF_WIND_TIME_CONSTANT_S
-from sitl.guide.recorder import UNSEEN_SOURCE
-from sitl.guide.telemetry import WindUsed
-from sitl.mission.load import load_mission
+from sitl.arduplane.telemetry import EKF_WIND_TIME_CONSTANT_S
+from guidance.guide.recorder import UNSEEN_SOURCE
+from guidance.guide.telemetry import WindUsed
+from guidance.mission.load import load_mission
 from sitl.runs.orchestrate import run_mission
 
 from helpers import short_mission

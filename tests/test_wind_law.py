@@ -8,14 +8,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from guidance.adjoint import Offset
-from guidance.controller import LeaderFrame, VirtualLeader
-from guidance.formation import airspeed_bounds
-from guidance.profile import LeaderProfile, Segment
-from guidance.saturation import Saturation, SaturationKind
-from guidance.se2 import Pose, unicycle_displacement, wrap_angle
-from guidance.tracker import Target, TrackerGains, lyapunov, track
-from guidance.tree import FormationTree, Member
+from guidance.law.adjoint import Offset
+from guidance.law.controller import LeaderFrame, VirtualLeader
+from guidance.law.formation import airspeed_bounds
+from guidance.law.profile import LeaderProfile, Segment
+from guidance.law.saturation import Saturation, SaturationKind
+from guidance.law.se2 import Pose, unicycle_displacement, wrap_angle
+from guidance.law.tracker import Target, TrackerGains, lyapunov, track
+from guidance.law.tree import FormationTree, Member
 
 L_M = 10.0
 V0_MPS = 10.0

@@ -17,25 +17,11 @@ from dataclasses import dataclass
 from enum import IntEnum, StrEnum
 from typing import Protocol
 
-
-class Clock(StrEnum):
-    """The bridge's clock policy."""
-
-    LOCKSTEP = "lockstep"
-    REALTIME = "realtime"
-
-
-def tick_count(duration_s: float, rate_hz: float) -> int:
-    """Ticks of 1 / ``rate_hz`` to reach ``duration_s``; the last may end past it when
-    ``duration_s`` is not a whole number of ticks. A record of the run has one row more
-    (the state at t = 0 and after every tick)."""
-    return math.ceil(duration_s * rate_hz - 1e-9)
+from contract.clock import Clock, tick_count
 
 
 #: Longest single wait on the socket, wall seconds, so stop() is noticed promptly.
 POLL_S = 0.1
-#: Lockstep waits poll this long before sleeping: a guidance answer takes well under it.
-LOCKSTEP_SPIN_S = 0.002
 #: After this many ticks in a row without an answer the client counts as gone: the
 #: bridge stops waiting for it (its vehicles fly the failsafe) until it answers again.
 FREE_RUN_AFTER_TIMEOUTS = 3

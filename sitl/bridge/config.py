@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 
-from aircraft.local_frame import DEFAULT_HOME, Home
-from sitl.bridge.clock import Clock, tick_count
-from sitl.bridge.faults import Fault
-from sitl.bridge.modes import mode_named
-from sitl.bridge.radio import LinkModel
-from sitl.bridge.streams import resolve_rates_hz
+from contract.geodesy import DEFAULT_HOME, Home
+from contract.clock import Clock, tick_count
+from contract.faults import Fault
+from contract.wire.arduplane import mode_named
+from contract.links import LinkModel
+from aircraft.vehicle import Vehicle
+from sitl.arduplane.streams import resolve_rates_hz
+from sitl.records.records import check_record_names
 
 _POSITIVE = (
     "duration_s", "guidance_hz", "telemetry_hz", "speedup",
@@ -41,7 +44,7 @@ class BridgeConfig:
     0 turns a stream off.
     start_modes: each vehicle's flight mode at the start ("LOITER", "GUIDED", "CIRCLE"
     or "RTL"), in vehicle order; empty: LOITER for every vehicle.
-    link: every aircraft's radio (:mod:`sitl.bridge.radio`; the default is perfect);
+    link: every aircraft's radio (:mod:`sitl.radio.radio`; the default is perfect);
     faults: what happens to which aircraft when (:mod:`sitl.bridge.faults`).
     """
 
@@ -132,3 +135,25 @@ class BridgeConfig:
     def n_ticks(self) -> int:
         """Ticks to reach duration_s (the last tick may end past it when it isn't a multiple)."""
         return tick_count(self.duration_s, self.guidance_hz)
+
+
+def check_fleet(vehicles: Sequence[Vehicle], config: BridgeConfig) -> None:
+    """Raise ValueError unless a bridge can host ``vehicles`` as ``config`` says."""
+    if not vehicles:
+        raise ValueError("a bridge needs at least one vehicle")
+    if len(vehicles) > 254:
+        raise ValueError(f"at most 254 vehicles (MAVLink system ids 1..254), got {len(vehicles)}")
+    names = [v.name for v in vehicles]
+    if len(set(names)) != len(names) or not all(names):
+        raise ValueError(f"vehicle names must be unique and non-empty, got {names}")
+    if config.out_dir is not None:
+        check_record_names(names)
+    if config.start_modes and len(config.start_modes) != len(vehicles):
+        raise ValueError(f"{len(config.start_modes)} start modes for {len(vehicles)} vehicles")
+    for vehicle in vehicles:
+        steps = config.tick_s / vehicle.physics_dt_s
+        if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+            raise ValueError(
+                f"{vehicle.name}: a tick of {config.tick_s} s is not a whole number of its "
+                f"{vehicle.physics_dt_s} s physics steps"
+            )

@@ -19,14 +19,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from sitl.wire.udp import Address
+from contract.wire.udp import Address
 
 
 class ControlOwnership:
     """Who steers each system (by MAVLink system id) and who answers the clock.
 
     ``all_in_failsafe`` tells whether every hosted vehicle flies on its own right now
-    (:mod:`sitl.bridge.failsafe`), which frees the clock for another peer."""
+    (:mod:`sitl.arduplane.failsafe`), which frees the clock for another peer."""
 
     def __init__(self, all_in_failsafe: Callable[[], bool]) -> None:
         self._all_in_failsafe = all_in_failsafe

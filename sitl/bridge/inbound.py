@@ -2,14 +2,14 @@
 
 ``GCS_MAVLINK_Plane::handle_message`` (ArduPlane/GCS_MAVLink_Plane.cpp) and
 ``GCS_MAVLINK::handle_message`` (libraries/GCS_MAVLink/GCS_Common.cpp) decide what each
-message does; :mod:`sitl.bridge.attitude`, :mod:`sitl.bridge.targets`,
-:mod:`sitl.bridge.commands` and :mod:`sitl.bridge.housekeeping` do it. What is not acted on
-is counted by :class:`~sitl.bridge.outcome.Ignored` reason.
+message does; :mod:`sitl.arduplane.attitude`, :mod:`sitl.arduplane.targets`,
+:mod:`sitl.arduplane.commands` and :mod:`sitl.arduplane.housekeeping` do it. What is not acted on
+is counted by :class:`~sitl.records.outcome.Ignored` reason.
 
 Control (the bridge's rule, not ArduPlane's; :mod:`sitl.bridge.control`): each aircraft is
 steered by the peer that last selected GUIDED for it. In GUIDED, another peer's attitude
 and position targets are ignored as ``not_in_control`` and its steering commands
-(:data:`~sitl.bridge.commands.STEERING_COMMANDS`) answered MAV_RESULT_TEMPORARILY_REJECTED.
+(:data:`~sitl.arduplane.commands.STEERING_COMMANDS`) answered MAV_RESULT_TEMPORARILY_REJECTED.
 Mode changes, parameters and stream requests are taken from any peer allowed to speak
 (with a signing key, only signed ones reach here: docs/security.md); a mode change out of
 GUIDED is the explicit hand-over, after which nobody steers until GUIDED is selected again.
@@ -21,18 +21,19 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from sitl.bridge import commands
-from sitl.bridge.attitude import read_attitude_target
+from sitl.arduplane.attitude import read_attitude_target
 from sitl.bridge.control import ControlOwnership
-from sitl.bridge.housekeeping import PARAMETER_TYPES, QUIET_TYPES, addressed, mission_count, parameter_replies
-from sitl.bridge.modes import Mode, mode_name
-from sitl.bridge.outcome import BridgeCounters, Ignored
+from sitl.arduplane.housekeeping import PARAMETER_TYPES, QUIET_TYPES, mission_count, parameter_replies
+from contract.wire.dialect import addressed
+from contract.wire.arduplane import Mode, mode_name
+from sitl.records.outcome import BridgeCounters, Ignored
 from sitl.bridge.reports import Reporter
-from sitl.bridge.system import HostedSystem
-from sitl.bridge.targets import global_target, local_target
-from sitl.bridge.telemetry import heartbeat_fields
-from sitl.wire.dialect import mavlink
-from sitl.wire.signing import unsigned
-from sitl.wire.udp import Address
+from sitl.arduplane.system import HostedSystem
+from sitl.arduplane.targets import global_target, local_target
+from sitl.arduplane.telemetry import heartbeat_fields
+from contract.wire.dialect import mavlink
+from contract.wire.signing import unsigned
+from contract.wire.udp import Address
 
 
 @dataclass

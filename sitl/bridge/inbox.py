@@ -1,5 +1,5 @@
 """The bridge's incoming datagrams: the inbox its clock serves, and the robust parse of
-what the fast decoder does not take (:mod:`sitl.wire.framing`)."""
+what the fast decoder does not take (:mod:`contract.wire.framing`)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from collections.abc import Callable, Sequence
 from typing import Protocol
 
 from sitl.bridge.clock import Heard
-from sitl.bridge.outcome import BridgeCounters, Ignored
-from sitl.wire.dialect import encoder, mavlink
-from sitl.wire.udp import Address, Peer
+from sitl.records.outcome import BridgeCounters, Ignored
+from contract.wire.dialect import encoder, mavlink
+from contract.wire.udp import Address, Peer
 
 _PARSER_SYSTEM_ID = 255
 
@@ -21,8 +21,8 @@ def new_parser() -> mavlink.MAVLink:
 
 
 class DatagramLink(Protocol):
-    """What the bridge uses of its endpoint: :class:`sitl.wire.udp.UdpLink`, or the bridge
-    end of an in-memory pipe (:class:`sitl.wire.memory.BridgeEnd`)."""
+    """What the bridge uses of its endpoint: :class:`contract.wire.udp.UdpLink`, or the bridge
+    end of an in-memory pipe (:class:`contract.wire.memory.BridgeEnd`)."""
 
     port: int
     datagrams_sent: int

@@ -15,18 +15,18 @@ tick k, at simulation time t_k = k / guidance_hz, the bridge
    client's ``TIMESYNC(tc1=ts1=t_k ns)`` answer or a timeout, in real time until the wall
    clock reaches t_{k+1} / speedup;
 4. has every autopilot turn its mode and targets into the tick's command
-   (:mod:`sitl.bridge.autopilot`), and notes who flies on its own
-   (:mod:`sitl.bridge.failsafe`);
+   (:mod:`sitl.arduplane.autopilot`), and notes who flies on its own
+   (:mod:`sitl.arduplane.failsafe`);
 5. advances every vehicle to t_{k+1}.
 
 After the last tick it sends a last telemetry burst (t = duration) without TIMESYNC and
 with a ``mission end`` STATUSTEXT, shows that final state to the observers, and writes
-its records (:mod:`sitl.bridge.records`). A TIMESYNC request (tc1 = 0) from anyone else is
+its records (:mod:`sitl.records.records`). A TIMESYNC request (tc1 = 0) from anyone else is
 answered from system 1's autopilot with tc1 = the simulation time in ns
 (``GCS_MAVLINK::handle_timesync``). docs/mavlink.md is the contract.
 
 With a lossy or late link, or a fault that blocks one, every packet a system sends and
-every message addressed to one passes through its radio (:mod:`sitl.bridge.radio`);
+every message addressed to one passes through its radio (:mod:`sitl.radio.radio`);
 held uplink messages are acted on just before the command step (4) of the tick they are
 due at. The lockstep TIMESYNC and its answer, and the last burst, bypass the radios.
 Faults (:mod:`sitl.bridge.faults`) start and end at the start of a tick, before its burst.
@@ -43,29 +43,30 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 
-from aircraft.envelope import coordinated_turn_rate_rps
+from contract.envelope import coordinated_turn_rate_rps
 from aircraft.vehicle import Vehicle, VehicleCommand
 from sitl.bridge.clock import Heard, Wait, tick_clock
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.control import ControlOwnership
-from sitl.bridge.failsafe import Change, FailsafeMonitor
+from sitl.arduplane.failsafe import Change, FailsafeMonitor
 from sitl.bridge.faults import BLOCKS, FaultSchedule, switch_mode
 from sitl.bridge.inbound import Inbound, TickTime
 from sitl.bridge.inbox import DatagramLink, Inbox, new_parser, parse_robustly
-from sitl.bridge.modes import Mode, mode_named
+from contract.wire.arduplane import Mode, mode_named
 from sitl.bridge.observers import Observers, TickObserver
-from sitl.bridge.outcome import BridgeCounters, BridgeResult
-from sitl.bridge.radio import Radio
-from sitl.bridge.records import RunRecords
+from sitl.records.outcome import BridgeCounters, BridgeResult
+from sitl.radio.radio import Radio
+from sitl.records.records import RunRecords
 from sitl.bridge.reports import Reporter
 from sitl.bridge.sealing import Sealing
-from sitl.bridge.streams import resolve_rates_hz
-from sitl.bridge.system import HostedSystem, check_fleet, clamp_text
-from sitl.bridge.telemetry import statustext
-from sitl.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, encoder, mavlink
-from sitl.wire.framing import decode_datagram, framer, pack
-from sitl.wire.tlog import tlog_timestamp_us
-from sitl.wire.udp import Address, Peer, UdpLink, batch_packets
+from sitl.arduplane.streams import resolve_rates_hz
+from sitl.arduplane.system import HostedSystem, clamp_text
+from sitl.bridge.config import check_fleet
+from sitl.arduplane.telemetry import statustext
+from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, encoder, mavlink
+from contract.wire.framing import decode_datagram, framer, pack
+from sitl.records.tlog import tlog_timestamp_us
+from contract.wire.udp import Address, Peer, UdpLink, batch_packets
 
 _TIMESYNC = framer("TIMESYNC")
 
@@ -84,7 +85,7 @@ class Bridge:
     never closes the vehicles; it closes its observers at the end of the run.
     signing_key: the 32-byte MAVLink signing key (None: nothing signed, nothing checked).
     link: the endpoint to speak through instead of a UDP socket on the config's bind address
-    and outputs (an in-process run's memory pipe, :mod:`sitl.wire.memory`); closed by the run.
+    and outputs (an in-process run's memory pipe, :mod:`contract.wire.memory`); closed by the run.
     """
 
     def __init__(

@@ -6,10 +6,10 @@ from __future__ import annotations
 import logging
 
 from sitl.bridge.observers import Observers
-from sitl.bridge.outcome import BridgeEvent
-from sitl.bridge.system import HostedSystem
-from sitl.bridge.telemetry import statustext as make_statustext
-from sitl.wire.dialect import mavlink
+from sitl.records.outcome import BridgeEvent
+from sitl.arduplane.system import HostedSystem
+from sitl.arduplane.telemetry import statustext as make_statustext
+from contract.wire.dialect import mavlink
 
 log = logging.getLogger(__name__)
 

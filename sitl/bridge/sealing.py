@@ -2,7 +2,7 @@
 datagram it receives verified before anything in it is acted on.
 
 Signature timestamps are the wall clock, strictly increasing
-(:class:`~sitl.wire.signing.Signer`), in lockstep too: a lockstep run goes faster or
+(:class:`~contract.wire.signing.Signer`), in lockstep too: a lockstep run goes faster or
 slower than real time, and receivers judge a new stream's first timestamp against their
 own wall clock. Timestamps that followed simulation time would run ahead in a fast run
 (an earlier run's capture, same key, would pass as a fresh stream and lock the real
@@ -13,10 +13,10 @@ the bridge). Nothing flown or recorded depends on them: the tlogs hold packets u
 from __future__ import annotations
 
 from sitl.bridge.inbound import TickTime
-from sitl.bridge.outcome import BridgeCounters
+from sitl.records.outcome import BridgeCounters
 from sitl.bridge.reports import Reporter
-from sitl.wire.signing import Signer, Verifier
-from sitl.wire.udp import Address
+from contract.wire.signing import Signer, Verifier
+from contract.wire.udp import Address
 
 
 class Sealing:

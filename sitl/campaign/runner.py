@@ -30,7 +30,7 @@ from typing import Any
 import sitl
 from sitl.campaign import toml_out
 from sitl.campaign.spec import Campaign, Variant
-from sitl.mission.load import MissionError, load_mission
+from guidance.mission.load import MissionError, load_mission
 from sitl.runs.in_process import run_mission_in_process
 from sitl.runs.orchestrate import MISSION_COPY, RunError, run_mission
 

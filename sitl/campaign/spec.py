@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from sitl.mission.load import Mission, MissionError, parse_mission
-from sitl.mission.reader import Reader, type_name
+from guidance.mission.load import Mission, MissionError, parse_mission
+from guidance.mission.reader import Reader, type_name
 
 CAMPAIGN_KEYS = {"name", "mission", "seed", "samples", "transport", "keep_rrd", "cpus_per_run"}
 #: How each run is flown: bridge and guidance processes over loopback UDP (as ``formation

@@ -13,14 +13,14 @@ import math
 from dataclasses import dataclass
 
 from aircraft.unicycle import Unicycle
-from guidance.adjoint import Offset
-from guidance.controller import FormationSpec
-from guidance.formation import steady_velocities
-from guidance.profile import LeaderProfile, ProfileSample
-from guidance.saturation import Saturation, SaturationKind
-from guidance.se2 import Pose, relative
-from guidance.tracker import TrackerGains
-from guidance.tree import FormationTree, Member
+from guidance.law.adjoint import Offset
+from guidance.law.controller import FormationSpec
+from guidance.law.formation import steady_velocities
+from guidance.law.profile import LeaderProfile, ProfileSample
+from guidance.law.saturation import Saturation, SaturationKind
+from guidance.law.se2 import Pose, relative
+from guidance.law.tracker import TrackerGains
+from guidance.law.tree import FormationTree, Member
 from sitl.inprocess.loop import SimulationRecord, simulate
 
 LEADER_SPEED_MPS = 0.06

@@ -8,17 +8,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from sitl.bridge.clock import Clock
+from contract.clock import Clock
 from sitl.bridge.config import BridgeConfig
-from sitl.bridge.faults import Fault
+from contract.faults import Fault
 from sitl.bridge.observers import TickObserver
-from sitl.bridge.radio import LinkModel
-from sitl.guide.client import GuidanceClient
-from sitl.guide.links import ConnectPlan
-from sitl.guide.telemetry import WindSource
-from sitl.mission.load import Mission
+from contract.links import LinkModel
+from guidance.guide.client import GuidanceClient
+from guidance.guide.links import ConnectPlan
+from guidance.guide.telemetry import WindSource
+from guidance.mission.load import Mission
 from sitl.viewer.output import RerunOutput
-from sitl.wire.memory import GuidanceEnd
+from contract.wire.memory import GuidanceEnd
 
 
 def link_and_faults(
@@ -26,7 +26,7 @@ def link_and_faults(
 ) -> tuple[LinkModel, tuple[Fault, ...]]:
     """The mission's link and faults with ``--link``, ``--fault`` and ``--mute`` values
     (docs/links-and-faults.md); ValueError with a one-line message naming the option."""
-    from sitl.mission.links import with_command_line
+    from guidance.mission.links import with_command_line
 
     return with_command_line(mission.link, mission.faults, [v.name for v in mission.vehicles], mission.duration_s,
                              link, faults, mutes)

@@ -1,5 +1,5 @@
 """A run in one process: the bridge and the guidance client of ``formation run``, the same
-MAVLink bytes in lockstep, passed through memory (:mod:`sitl.wire.memory`) instead of
+MAVLink bytes in lockstep, passed through memory (:mod:`contract.wire.memory`) instead of
 loopback UDP. The run folder gets the same files as :func:`~sitl.runs.orchestrate.run_mission`
 writes (truth.npz, bridge.json, the tlogs, guidance.npz, guidance.json, summary.json,
 bridge.log, guidance.log), and the summary's figures of flight are those of the UDP run
@@ -28,18 +28,18 @@ from typing import TextIO
 from sitl.bridge.inbox import new_parser
 from sitl.bridge.loop import Bridge
 from sitl.bridge.observers import TickObserver
-from sitl.bridge.outcome import BridgeResult
-from sitl.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
-from sitl.guide.client import GuidanceClient
-from sitl.guide.links import ConnectPlan, LinkError, LinkSigning, LinkSpec
-from sitl.mission.fleet import build_vehicles
-from sitl.mission.load import Mission
+from sitl.records.outcome import BridgeResult
+from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
+from guidance.guide.client import GuidanceClient
+from guidance.guide.links import ConnectPlan, LinkError, LinkSigning, LinkSpec
+from sitl.runs.fleet import build_vehicles
+from guidance.mission.load import Mission
 from sitl.runs.assembly import bridge_config, bridge_observers, guidance_client, link_and_faults
 from sitl.runs.orchestrate import RunError, RunResult, check_exits, prepare_folder, rerun_output
 from sitl.runs.summary import Processes, summarize
 from sitl.viewer.output import RerunOutput
-from sitl.wire.memory import MemoryPipe, PipeClosedError
-from sitl.wire.signing import KeyFileError, read_key_file
+from contract.wire.memory import MemoryPipe, PipeClosedError
+from contract.wire.signing import KeyFileError, read_key_file
 
 #: What the guidance's exit code would be when it lost contact (``formation guide``).
 LOST_CONTACT_EXIT_CODE = 3

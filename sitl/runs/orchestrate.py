@@ -21,8 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sitl.guide.autopilot import COULD_NOT_FLY_EXIT_CODE
-from sitl.mission.load import Mission
+from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE
+from guidance.mission.load import Mission
 from sitl.runs.progress import read_progress
 from sitl.runs.summary import Processes, Summary, summarize
 from sitl.viewer.output import RerunOutput

@@ -2,8 +2,8 @@
 
 Each formation member (a flown vehicle from the truth record, or a virtual root integrated
 as guidance integrates it) becomes a :class:`Track`; targets and relative positions over a
-whole run use the same functions guidance uses at each tick (:mod:`guidance.adjoint`,
-:mod:`guidance.se2`), on arrays. The heading of a flown member's unicycle is its
+whole run use the same functions guidance uses at each tick (:mod:`guidance.law.adjoint`,
+:mod:`guidance.law.se2`), on arrays. The heading of a flown member's unicycle is its
 air-relative track angle (the direction of its velocity through the air), not its yaw:
 the two differ by the sideslip, and in wind the course over ground differs from both.
 """
@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from guidance.adjoint import Offset, adjoint_orbit_parts
-from guidance.controller import VirtualLeader
-from guidance.se2 import relative_parts
-from sitl.bridge.truth import Truth
-from sitl.mission.load import Mission
+from guidance.law.adjoint import Offset, adjoint_orbit_parts
+from guidance.law.controller import VirtualLeader
+from guidance.law.se2 import relative_parts
+from sitl.records.truth import Truth
+from guidance.mission.load import Mission
 
 
 @dataclass(frozen=True)
@@ -183,7 +183,7 @@ GUIDANCE_COLUMNS = ("commanded_airspeed_mps", "used_wind_north_mps", "used_wind_
 #: The continued profile's pose and velocity in guidance.npz (1-D: one per tick).
 PROFILE_COLUMNS = ("profile_north_m", "profile_east_m", "profile_heading_rad", "profile_speed_mps",
                    "profile_turn_rate_rps")
-#: effective_parent's codes (sitl.guide.recorder): the acting root or a lost vehicle; the continued profile.
+#: effective_parent's codes (guidance.guide.recorder): the acting root or a lost vehicle; the continued profile.
 NO_PARENT, PROFILE_PARENT = -1, -2
 
 

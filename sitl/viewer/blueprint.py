@@ -9,7 +9,7 @@ import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-from sitl.mission.load import Mission
+from guidance.mission.load import Mission
 
 if TYPE_CHECKING:
     import rerun

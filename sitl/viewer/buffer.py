@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from aircraft.vehicle import VehicleCommand, VehicleState
-from guidance.controller import VirtualLeader
+from guidance.law.controller import VirtualLeader
 
 # Columns of the per-member pose array: north_m, east_m, altitude_m, heading_rad (the
 # yaw: where the nose points), airspeed_mps, turn_rate_rps, track_rad (the air-relative

@@ -26,9 +26,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from aircraft.vehicle import VehicleCommand, VehicleState
-from guidance.controller import VirtualLeader
-from sitl.bridge.clock import tick_count
-from sitl.mission.load import Mission
+from guidance.law.controller import VirtualLeader
+from contract.clock import tick_count
+from guidance.mission.load import Mission
 from sitl.runs.tracks import Track, adjoint_targets, convergence_time, relative_positions, target_distances
 from sitl.viewer.blueprint import TIMELINE, default_blueprint, length_scale_m, log_static, member_colors
 from sitl.viewer.buffer import ALT, CMD_ALT, CMD_V, CMD_W, FLOWN_V, FLOWN_W, HDG, TRK, WE, WN, E, N, TickBuffer, V, W

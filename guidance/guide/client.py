@@ -1,0 +1,395 @@
+"""The guidance process: a MAVLink client with one agent per follower.
+
+For each aircraft it runs a session with the autopilot (:mod:`guidance.guide.autopilot`:
+heartbeat, parameters, streams, GUIDED), reads its LOCAL_POSITION_NED, ATTITUDE, VFR_HUD
+and WIND (:mod:`guidance.guide.telemetry`: the wind, from WIND or estimated, and the air-relative
+track it gives as the unicycle's heading), computes (v, omega) for every follower from its
+own and its parent's telemetry only (Theorem 2 is distributed), flies the root from the
+mission's profile (or integrates a virtual root), and sends what the autopilot accepts
+(:mod:`guidance.guide.commands`, :mod:`guidance.dialects.arduplane`): a roll-only SET_ATTITUDE_TARGET
+every tick, GUIDED_CHANGE_SPEED and GUIDED_CHANGE_ALTITUDE when they change.
+
+Clock. A TIMESYNC with tc1 = 0 from the simulator's lockstep clock (LOCKSTEP_SYSTEM_ID,
+LOCKSTEP_COMPONENT_ID) is a tick: the guidance answers TIMESYNC(tc1 = ts1 = tick) after
+that tick's messages, handshake included, so a lockstep run repeats bit for bit. A
+TIMESYNC from anything else (an autopilot's own request) is not a tick. An endpoint that
+sends no ticks within a second of first contact is flown on the guidance's own clock, at
+guidance_hz (times the mission's speed-up for a sped-up real-time simulator).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any
+
+from guidance.motion.bank import coordinated_turn_rate_rps
+from guidance.law.controller import FormationController, GuidanceCommand, VirtualLeader
+from guidance.law.formation import Motion
+from guidance.law.root import RootHeadingHold
+from guidance.motion.wind import mean_wind
+from contract.clock import LOCKSTEP_SPIN_S, Clock
+from guidance.guide.autopilot import AutopilotSession, HandshakeError, Phase, Timing
+from guidance.guide.commands import AircraftOutput, AirspeedRule
+from guidance.guide.flown import FlownAircraft, GuideClock
+from guidance.guide.latency import LatencyCompensation
+from guidance.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_link, plan_connections, wait_any
+from guidance.guide.recorder import GuideRecorder, GuideResult, tally
+from guidance.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, AircraftTelemetry, WindSource
+from guidance.guide.watch import FormationWatch
+from guidance.mission.load import UNICYCLE, Mission
+from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
+from contract.wire.framing import framer
+from contract.wire.memory import GuidanceEnd
+from contract.wire.udp import batch_packets
+
+__all__ = ["GUIDANCE_COMPONENT_ID", "GUIDANCE_SYSTEM_ID", "GuidanceClient", "GuideRecorder", "GuideResult"]
+
+GUIDANCE_SYSTEM_ID = 250
+GUIDANCE_COMPONENT_ID = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
+#: Wall seconds after first contact within which a lockstep tick must come, else the own clock runs.
+LOCKSTEP_PROBE_S = 1.0
+_TIMESYNC = framer("TIMESYNC")
+_HEARTBEAT = framer("HEARTBEAT")
+_ID_TIMESYNC = mavlink.MAVLINK_MSG_ID_TIMESYNC
+_ID_STATUSTEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT
+_ID_LOCAL = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+#: What the guidance decodes; the rest of each datagram is stepped over undecoded.
+_WANTED = frozenset((
+    *STREAMS, *OPTIONAL_STREAMS, _ID_TIMESYNC, _ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_HEARTBEAT,
+    mavlink.MAVLINK_MSG_ID_PARAM_VALUE, mavlink.MAVLINK_MSG_ID_COMMAND_ACK,
+))
+_Link = FastUdpLink | PymavlinkLink | GuidanceEnd
+
+
+class GuidanceClient:
+    """Flies ``mission`` through the links ``connect`` names: a :class:`ConnectPlan`, one
+    connection string for every aircraft, or ``--connect`` values (``NAME=URL`` for one).
+    wind_source: where each aircraft's wind comes from (:class:`WindSource`). links: links
+    already open, one per link of the plan, to fly through instead of opening the plan's
+    (an in-process run's memory pipe, :mod:`contract.wire.memory`); closed by the client."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        connect: ConnectPlan | str | Sequence[str],
+        out_dir: Path | None = None,
+        idle_timeout_s: float = 10.0,
+        airspeed_rule: AirspeedRule | None = None,
+        timing: Timing | None = None,
+        wind_source: WindSource = WindSource.AUTO,
+        links: Sequence[_Link] | None = None,
+    ) -> None:
+        self.mission = mission
+        names = [v.name for v in mission.vehicles]
+        if isinstance(connect, ConnectPlan):
+            self.plan = connect
+        else:
+            self.plan = plan_connections([connect] if isinstance(connect, str) else list(connect), names)
+        self._out_dir = out_dir
+        self._idle_timeout_s = idle_timeout_s
+        self._rule = airspeed_rule or AirspeedRule()
+        timing = timing or Timing()
+        self._controller = FormationController(mission.formation)
+        self._latency = LatencyCompensation()
+        self._root = mission.tree.root.name
+        self._root_hold = RootHeadingHold(mission.formation.profile, mission.formation.gains)
+        self._leader = (VirtualLeader(mission.formation.profile, mission.virtual_root, mission.leader_frame)
+                        if mission.virtual_root else None)
+        self._mav = mavlink.MAVLink(None, srcSystem=GUIDANCE_SYSTEM_ID, srcComponent=GUIDANCE_COMPONENT_ID)
+        rates = dict.fromkeys(STREAMS, mission.rates.telemetry_hz)
+        optional = dict.fromkeys(OPTIONAL_STREAMS, mission.rates.telemetry_hz)
+        fresh_s = max(WIND_FRESH_S, 3.0 / mission.rates.telemetry_hz)  # a few missed WINDs are not stale
+        self._aircraft = {
+            name: FlownAircraft(name, self.plan.link_of[name],
+                            AutopilotSession(name, mission.system_id(name), self._mav, rates, timing, optional),
+                            AircraftTelemetry(source=wind_source, wind_fresh_s=fresh_s))
+            for name in names
+        }
+        self._by_system = {(a.link, a.session.system_id): a for a in self._aircraft.values()}
+        self._recorder = GuideRecorder(mission)
+        self._watch = FormationWatch(mission)
+        self.result = GuideResult()
+        self._links: list[_Link] = list(links or ())
+        for spec in () if links is not None else self.plan.links:
+            try:
+                self._links.append(open_link(spec, GUIDANCE_SYSTEM_ID, GUIDANCE_COMPONENT_ID))
+            except BaseException:
+                self.close()
+                raise
+        self._time_s = 0.0
+        self._last_tick_s = -math.inf
+        self._last_heartbeat_sim_s = -math.inf
+        self._clock: GuideClock | None = None
+        self._first_contact_wall: float | None = None
+        self._strangers: dict[int, set[int]] = defaultdict(set)  # per link: autopilots heard that are not ours
+        # per aircraft sent a setpoint last tick: the (v, omega) it is flying toward. An ideal
+        # vehicle (a unicycle) has no inner loop: what it flies is what is measured, exactly.
+        self._flying: dict[str, tuple[float, float]] = {}
+        self._ideal = {v.name for v in mission.vehicles if v.aircraft == UNICYCLE}
+
+    @property
+    def local_port(self) -> int | None:
+        """The UDP port the first link receives on (None for a link that is not plain UDP)."""
+        first = self._links[0] if self._links else None
+        return first.local_port if isinstance(first, FastUdpLink) else None
+
+    def close(self) -> None:
+        """Close every link."""
+        for link in self._links:
+            link.close()
+
+    # --- wire ------------------------------------------------------------------------------
+
+    def _heartbeat(self) -> bytes:
+        return _HEARTBEAT.frame(
+            self._mav, 0, mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0,
+            mavlink.MAV_STATE_ACTIVE, 3,
+        )
+
+    def _send(self, link: int, packets: list[bytes]) -> None:
+        for datagram in batch_packets(packets):
+            self._links[link].send(datagram)
+
+    def _send_heartbeats(self) -> None:
+        for link in range(len(self._links)):
+            self._send(link, [self._heartbeat()])
+
+    def _sim_heartbeat(self, time_s: float) -> list[bytes]:
+        """A HEARTBEAT once a second of mission time, else nothing. In lockstep it goes with
+        the ticks: it shares the commands' sequence numbers, so one on the wall clock would
+        make the commands (and the tlogs) depend on the machine's speed."""
+        if time_s - self._last_heartbeat_sim_s < 1.0 - 1e-9:
+            return []
+        self._last_heartbeat_sim_s = time_s
+        return [self._heartbeat()]
+
+    def _receive(self) -> tuple[int, int] | None:
+        """Take in what every link has; returns (tick time ns, link) of a lockstep tick, if one came."""
+        tick = None
+        for index, link in enumerate(self._links):
+            messages = link.receive(_WANTED)
+            for message in messages:
+                got = self._route(index, message)
+                if got is not None:
+                    tick = (got, index)
+        self.result.datagrams_undecoded = sum(link.undecoded for link in self._links)
+        self.result.note_signing_drops(self._links)
+        return tick
+
+    def _route(self, link: int, m: Any) -> int | None:
+        """Hand one message to whoever reads it; returns the tick time (ns) of a lockstep tick."""
+        msg_id = m.get_msgId()  # not m.id: STATUSTEXT has a field called id
+        header = m._header
+        if msg_id == _ID_TIMESYNC:
+            if header.srcSystem == LOCKSTEP_SYSTEM_ID and header.srcComponent == LOCKSTEP_COMPONENT_ID:
+                return int(m.ts1) if m.tc1 == 0 else None
+            self.result.autopilot_timesync_requests += m.tc1 == 0  # an autopilot's own: never a tick
+            return None
+        aircraft = self._by_system.get((link, header.srcSystem))
+        if aircraft is None:
+            if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT and m.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
+                self._strangers[link].add(header.srcSystem)  # an autopilot no aircraft of ours is
+            return None
+        if self._first_contact_wall is None:
+            self._first_contact_wall = time.perf_counter()
+        if aircraft.telemetry.on_message(m, msg_id):
+            self.result.telemetry_received += 1
+            if msg_id == _ID_LOCAL:
+                self._watch.heard(aircraft.name, m, self._time_s)
+            if aircraft.session.phase is not Phase.CONFIGURE:
+                return None
+        if msg_id == _ID_STATUSTEXT and "mission end" in m.text:
+            self.result.ended_by_bridge = True
+        ack = aircraft.session.on_message(m, self._time_s)
+        if ack is not None and aircraft.output is not None:
+            aircraft.output.on_ack(ack.command, ack.result == mavlink.MAV_RESULT_ACCEPTED)
+        return None
+
+    # --- guidance --------------------------------------------------------------------------
+
+    def _step(self, time_s: float) -> dict[int, list[bytes]]:
+        """Everything to send at ``time_s``, per link: the sessions' requests, then each
+        commandable aircraft's setpoint. Raises HandshakeError for an aircraft that cannot fly."""
+        self._time_s = time_s
+        out: dict[int, list[bytes]] = defaultdict(list)
+        for aircraft in self._aircraft.values():
+            out[aircraft.link] += [p.data for p in self._session_step(aircraft, time_s)]
+        motions: dict[str, Motion] = {}
+        for name, aircraft in self._aircraft.items():
+            motion = aircraft.telemetry.motion()
+            if motion is not None:
+                motions[name] = motion
+        if self._leader is not None:
+            wind = mean_wind(m.wind_ne_mps for m in motions.values())  # the flown aircraft's
+            self._leader.advance_to(max(time_s, self._leader.time_s), wind)
+            motions[self._root] = self._leader.motion()
+        links = self._watch.step(time_s, {n: (a.session, a.telemetry) for n, a in self._aircraft.items()}, motions)
+        motions = self._controller.given_motions(motions, self._flying, links)
+        used = self._latency.motions_at_action(time_s, motions, self._controller, self._clock is GuideClock.LOCKSTEP,
+                                               links)
+        commands = self._controller.commands(time_s, used, links)
+        self._watch.observe(commands, motions)
+        root = self._aircraft.get(self._root)
+        if root is not None and root.session.commandable and self._root in motions and self._root in commands \
+                and commands[self._root].target is None:  # the root flying its profile, not following
+            turn_rate = self._root_hold.turn_rate_rps(time_s, motions[self._root].heading_rad,
+                                                       self._latency.ages.get(self._root, 0.0))
+            commands[self._root] = replace(commands[self._root], turn_rate_rps=turn_rate)
+        sent = self._send_commands(time_s, commands, out)
+        observations = {name: a.telemetry.observation for name, a in self._aircraft.items() if name in motions}
+        self._recorder.record(time_s, motions, commands, sent, self._leader, observations)
+        self._recorder.record_links(time_s, links, self._watch.profile_leader, self._watch.reparenter.lost)
+        self.result.ticks += 1
+        self.result.sim_time_s = time_s
+        self._last_tick_s = time_s
+        return out
+
+    def _send_commands(self, time_s: float, commands: dict[str, GuidanceCommand],
+                       out: dict[int, list[bytes]]) -> dict[str, tuple[float, float, float]]:
+        """Each commandable aircraft's setpoint into ``out``; returns per aircraft commanded
+        the (bank rad, airspeed in force m/s, turn efficiency) sent. A lost one is not commanded."""
+        sent: dict[str, tuple[float, float, float]] = {}
+        self._flying = {}
+        time_boot_ms = int(round(time_s * 1000))
+        for name, command in commands.items():
+            flown = self._aircraft.get(name)
+            if flown is None or flown.output is None or not flown.session.commandable or self._watch.is_lost(name):
+                continue
+            sample = flown.telemetry.turn_sample()
+            if sample is not None:
+                flown.output.observe_turn(*sample)
+            tick = flown.output.setpoint(time_s, command)
+            held = flown.output.airspeed.held.value
+            sent[name] = (tick.bank_rad, math.nan if held is None else held, flown.output.turn_efficiency.value)
+            if name not in self._ideal:
+                # it flies the airspeed in force and the turn of the bank sent (within the roll limit)
+                flying_mps = command.airspeed_mps if held is None else held
+                self._flying[name] = (flying_mps, flown.output.turn_efficiency.value
+                                      * coordinated_turn_rate_rps(flying_mps, tick.bank_rad))
+            session = flown.session
+            assert session.dialect is not None
+            packets = session.dialect.tick(self._mav, session.target, time_boot_ms, tick.setpoint)
+            session.expect(packets, time_s)
+            out[flown.link] += [p.data for p in packets]
+        return sent
+
+    def _session_step(self, aircraft: FlownAircraft, time_s: float) -> list[Any]:
+        """One aircraft's handshake requests and expired acknowledgements at ``time_s``."""
+        session = aircraft.session
+        for lost in session.expire(time_s):
+            if aircraft.output is not None:
+                aircraft.output.on_ack(lost.command, False)
+        try:
+            packets = session.poll(time_s)
+        except HandshakeError as err:
+            heard = sorted(self._strangers[aircraft.link])
+            if session.phase is Phase.HEARTBEAT and heard:
+                raise HandshakeError(f"{err}; its link {self.plan.links[aircraft.link].shown} hears system(s) "
+                                     f"{', '.join(map(str, heard))} instead (is SYSID_THISMAV "
+                                     f"{session.system_id} on that aircraft?)") from None
+            raise
+        if session.commandable and aircraft.output is None:
+            assert session.dialect is not None
+            assert session.limits is not None
+            aircraft.output = AircraftOutput(session.dialect, session.limits, self._rule)
+        if session.released is not None and aircraft.reported != session.released:
+            aircraft.reported = session.released
+            at_s, mode = session.released
+            print(f"formation guide: {session.describe()} was switched to {mode} at {at_s:.2f} s by someone "
+                  "else; not commanding it while it is out of the commanded mode", file=sys.stderr)
+        return packets
+
+    # --- the loop --------------------------------------------------------------------------
+
+    def run(self) -> GuideResult:
+        """Fly until the mission's duration, the bridge's end, or silence; raises HandshakeError
+        (after writing guidance.json) for an aircraft that cannot be flown."""
+        wall_start = time.perf_counter()
+        try:
+            self._loop()
+        except Exception as err:
+            self.result.error = str(err)
+            raise
+        finally:
+            self.close()
+            self.result.wall_time_s = time.perf_counter() - wall_start
+            self._write()
+        return self.result
+
+    def _loop(self) -> None:
+        tick_s = 1.0 / self.mission.rates.guidance_hz
+        scale = self.mission.speedup if self.mission.clock is Clock.REALTIME else 1.0
+        last_heard = last_heartbeat = last_lockstep = -math.inf
+        own_start = 0.0
+        self._send_heartbeats()
+        last_heartbeat = last_heard = time.perf_counter()
+        while True:
+            now = time.perf_counter()
+            lockstep_live = now - last_lockstep < 1.0
+            if not lockstep_live and now - last_heartbeat >= 1.0:
+                self._send_heartbeats()  # while lockstep ticks come, heartbeats go with them
+                last_heartbeat = now
+            timeout = 0.1
+            if self._clock is GuideClock.OWN:
+                timeout = min(timeout, max(0.0, own_start + (self._own_index(now, own_start, scale) + 1) * tick_s
+                                           / scale - now))
+            wait_any(self._links, timeout, LOCKSTEP_SPIN_S if lockstep_live else 0.0)
+            heard_before = self.result.telemetry_received
+            tick = self._receive()
+            now = time.perf_counter()
+            if tick is not None or self.result.telemetry_received != heard_before:
+                last_heard = now
+            elif now - last_heard > self._idle_timeout_s:
+                self.result.lost_contact = self._last_tick_s < self.mission.duration_s - tick_s
+                return
+            if tick is not None and self._clock is not GuideClock.OWN:
+                if self._clock is None:
+                    self._mav.seq = 0  # how many heartbeats went before the first tick is the machine's business
+                self._clock, last_lockstep = GuideClock.LOCKSTEP, now
+                self._lockstep_tick(*tick)
+            elif self._clock is None and self._probe_over(now):
+                self._clock, own_start = GuideClock.OWN, now
+            if self._clock is GuideClock.OWN:
+                index = self._own_index(now, own_start, scale)
+                if index * tick_s > self._last_tick_s + 1e-9:
+                    for link, packets in self._step(index * tick_s).items():
+                        self._send(link, packets)
+            if self.result.ended_by_bridge or self._last_tick_s >= self.mission.duration_s - 0.5 * tick_s:
+                return
+
+    def _own_index(self, now: float, own_start: float, scale: float) -> int:
+        return int(math.floor((now - own_start) * scale * self.mission.rates.guidance_hz + 1e-9))
+
+    def _probe_over(self, now: float) -> bool:
+        return self._first_contact_wall is not None and now - self._first_contact_wall >= LOCKSTEP_PROBE_S
+
+    def _lockstep_tick(self, tick_ns: int, tick_link: int) -> None:
+        """Answer one lockstep tick: heartbeat, the step's messages, then the TIMESYNC answer."""
+        time_s = tick_ns / 1e9
+        heartbeat = self._sim_heartbeat(time_s)
+        out = self._step(time_s)
+        for link in range(len(self._links)):
+            answer = [_TIMESYNC.frame(self._mav, tick_ns, tick_ns)] if link == tick_link else []
+            packets = heartbeat + out.get(link, []) + answer
+            if packets:
+                self._send(link, packets)
+
+    def _write(self) -> None:
+        """guidance.npz and guidance.json into the output folder, if there is one."""
+        self.result.clock = "" if self._clock is None else self._clock.value
+        tally(self.result, {name: (a.session, a.output) for name, a in self._aircraft.items()})
+        self._latency.report(self.result, {name: a.telemetry for name, a in self._aircraft.items()})
+        self.result.events = self._watch.event_records()
+        self.result.final_parents = self._watch.final_parents()
+        if self._out_dir is None:
+            return
+        self._out_dir.mkdir(parents=True, exist_ok=True)
+        self._recorder.save(self._out_dir / "guidance.npz", self.result.final_parents)
+        (self._out_dir / "guidance.json").write_text(json.dumps(asdict(self.result), indent=2))

@@ -1,0 +1,85 @@
+"""One hosted MAVLink system: its vehicle and ArduPlane (:class:`~sitl.arduplane.autopilot.Autopilot`),
+its parameters, encoders, telemetry streams, tlog and pending texts; and the check that a
+bridge can host a fleet."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState
+from sitl.arduplane.autopilot import Autopilot
+from contract.wire.arduplane import Mode
+from sitl.arduplane.parameters import Parameters, arduplane_parameters
+from sitl.arduplane.streams import TelemetrySchedule
+from sitl.arduplane.telemetry import TelemetryEncoder, body_rates
+from contract.wire.dialect import encoder, mavlink, system_id_of
+from sitl.records.tlog import TlogWriter, tlog_timestamp_us
+
+class HostedSystem:
+    """Vehicle ``index`` as MAVLink system index + 1, starting in ``mode``.
+
+    state: the vehicle's latest state; rates: its body rates there. request: the last
+    command given to the vehicle (before clamping); flown: what it flies of it.
+    """
+
+    def __init__(
+        self, index: int, vehicle: Vehicle, config: BridgeConfig, rates_hz: dict[str, float], mode: Mode
+    ) -> None:
+        self.index = index
+        self.system_id = system_id_of(index)
+        self.vehicle = vehicle
+        self.name = vehicle.name
+        self.mav = encoder(self.system_id)
+        self.schedule = TelemetrySchedule(config.guidance_hz, rates_hz)
+        home = config.home
+        self.home_lat_deg, self.home_lon_deg, self.home_alt_m = home.lat_deg, home.lon_deg, home.alt_m
+        self.telemetry = TelemetryEncoder(
+            self.mav, (home.lat_deg, home.lon_deg, home.alt_m), tlog_timestamp_us(config.start_unix_s, 0.0)
+        )
+        self.tlog: TlogWriter | None = None
+        self.pending: list[mavlink.MAVLink_message] = []
+        self.state: VehicleState = vehicle.state
+        self.rates = body_rates(None, self.state, config.tick_s)
+        self.flown: FlownCommand = self.state.flown
+        self.request = VehicleCommand(self.flown.airspeed_mps, self.flown.turn_rate_rps, self.flown.altitude_m)
+        self.params = Parameters(arduplane_parameters(
+            self.system_id, vehicle.envelope, self.flown.airspeed_mps, config.failsafe_timeout_s
+        ))
+        self.autopilot = Autopilot(self.params, self.state, mode)
+
+    @property
+    def mode(self) -> Mode:
+        return self.autopilot.mode
+
+    def fly(self, time_s: float, tick_s: float) -> FlownCommand:
+        """Give the vehicle this tick's command from its autopilot; returns what it flies of it."""
+        self.request = self.autopilot.update(time_s, tick_s, self.state)
+        self.flown = self.vehicle.command(self.request)
+        return self.flown
+
+    def advance(self, tick_s: float) -> VehicleState:
+        """Fly one tick; the new state and its body rates."""
+        previous = self.state
+        self.state = self.vehicle.advance(tick_s)
+        self.rates = body_rates(previous, self.state, tick_s)
+        return self.state
+
+    def packets(self, names: list[str], time_s: float) -> list[bytes]:
+        """The packets of streams ``names`` now."""
+        return self.telemetry.packets(names, time_s, self.state, self.autopilot, self.rates)
+
+
+def clamp_text(request: VehicleCommand, flown: FlownCommand) -> str:
+    """A short description of what a clamp changed (fits a STATUSTEXT when one part changed)."""
+    parts = []
+    if flown.airspeed_clamped:
+        parts.append(f"airspeed {request.airspeed_mps:.1f}->{flown.airspeed_mps:.1f} m/s")
+    if flown.bank_clamped and request.bank_rad is not None and flown.bank_rad is not None:
+        parts.append(f"bank {request.bank_rad:.3f}->{flown.bank_rad:.3f} rad")
+    if flown.turn_rate_clamped:
+        parts.append(f"turn {request.turn_rate_rps:.3f}->{flown.turn_rate_rps:.3f} rad/s")
+    if flown.altitude_clamped:
+        parts.append(f"alt {request.altitude_m:.0f}->{flown.altitude_m:.0f} m")
+    if flown.rejected_non_finite:
+        parts.append("non-finite part replaced")
+    return "clamp " + ", ".join(parts)

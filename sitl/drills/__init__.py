@@ -1,1 +1,0 @@
-"""Drills: what a hostile network does to the bridge and the guidance (docs/mavlink.md)."""
