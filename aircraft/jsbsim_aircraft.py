@@ -21,9 +21,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from contract.atmosphere import Gust, Turbulence
 from aircraft.autopilot_tuning import speed_climb_gain, tuning_for
-from contract.envelope import Envelope, coordinated_turn_rate_rps, envelope_for
 from aircraft.jsbsim_loader import (
     FT_M,
     STATE_PROPERTIES,
@@ -36,7 +34,6 @@ from aircraft.jsbsim_loader import (
     write_stall_protection,
     write_turbulence,
 )
-from contract.geodesy import DEFAULT_HOME, LocalFrame
 from aircraft.trim_sweep import mixture_for
 from aircraft.vehicle import (
     FlownCommand,
@@ -47,6 +44,9 @@ from aircraft.vehicle import (
     clamp_request,
     steps_for,
 )
+from contract.atmosphere import Gust, Turbulence
+from contract.envelope import Envelope, coordinated_turn_rate_rps, envelope_for
+from contract.geodesy import DEFAULT_HOME, LocalFrame
 from guidance.law.se2 import wrap_angle
 
 if TYPE_CHECKING:

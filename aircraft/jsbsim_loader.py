@@ -34,9 +34,9 @@ os.environ["JSBSIM_DEBUG"] = "0"
 
 import jsbsim  # after the variable above is set
 
-from contract.atmosphere import Gust, Turbulence
 from aircraft.autopilot_tuning import AutopilotTuning
 from aircraft.autopilot_tuning import turbulence_margin_eas_mps as tuning_margin
+from contract.atmosphere import Gust, Turbulence
 from contract.envelope import Envelope
 
 FT_M = 0.3048  # metres per foot

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import math
 
-from contract.atmosphere import Gust, Turbulence
-from contract.envelope import UNBOUNDED_UNICYCLE, Envelope
 from aircraft.vehicle import (
     FlownCommand,
     VehicleCommand,
@@ -24,6 +22,8 @@ from aircraft.vehicle import (
     clamp_request,
     steps_for,
 )
+from contract.atmosphere import Gust, Turbulence
+from contract.envelope import UNBOUNDED_UNICYCLE, Envelope
 from guidance.law.se2 import unicycle_displacement, wrap_angle
 
 #: Glide ratio (distance flown per height lost) of an engine-out unicycle: the Cessna

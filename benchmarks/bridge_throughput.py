@@ -23,12 +23,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from aircraft.envelope import envelope_for
+from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
+
 from aircraft.unicycle import Unicycle
+from contract.envelope import envelope_for
+from contract.wire.dialect import mavlink
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
-from sitl.guide.scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
-from sitl.wire.dialect import mavlink
 
 N_VEHICLES = 3
 GUIDANCE_HZ = 20.0

@@ -1,8 +1,8 @@
 """The cost of MAVLink 2 signing (docs/security.md): per packet, signing and verifying,
 and the bridge's lockstep ticks per wall second with and without a key.
 
-Per packet: :class:`sitl.wire.signing.Signer` signing an ATTITUDE (28-byte payload) and a
-LOCAL_POSITION_NED, :class:`~sitl.wire.signing.Verifier` checking them, and pymavlink's own
+Per packet: :class:`contract.wire.signing.Signer` signing an ATTITUDE (28-byte payload) and a
+LOCAL_POSITION_NED, :class:`~contract.wire.signing.Verifier` checking them, and pymavlink's own
 signed ``pack`` of the same message for comparison; the median over repeats of the mean
 over a batch, in microseconds. Bridge: 3 unicycles, lockstep, against a scripted client
 in a thread (signing its packets when the bridge has a key), 60 simulated seconds, the
@@ -21,14 +21,15 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
-from aircraft.envelope import envelope_for
+from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
+
 from aircraft.unicycle import Unicycle
+from contract.envelope import envelope_for
+from contract.wire.dialect import encoder, mavlink
+from contract.wire.framing import pack
+from contract.wire.signing import Signer, Verifier, key_from_passphrase, wall_stamp
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
-from sitl.guide.scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
-from sitl.wire.dialect import encoder, mavlink
-from sitl.wire.framing import pack
-from sitl.wire.signing import Signer, Verifier, key_from_passphrase, wall_stamp
 
 KEY = key_from_passphrase("benchmark-passphrase")
 BATCH = 2000

@@ -10,10 +10,10 @@ import json
 import statistics
 import time
 
-from guidance.adjoint import Offset
-from guidance.formation import Motion, follower_command
-from guidance.saturation import Saturation, SaturationKind
-from guidance.tracker import Target, TrackerGains, track
+from guidance.law.adjoint import Offset
+from guidance.law.formation import Motion, follower_command
+from guidance.law.saturation import Saturation, SaturationKind
+from guidance.law.tracker import Target, TrackerGains, track
 from sitl.inprocess import paper_example
 
 

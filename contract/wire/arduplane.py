@@ -23,7 +23,6 @@ from enum import IntEnum
 
 from contract.wire.dialect import mavlink
 
-
 #: SET_ATTITUDE_TARGET type_mask that ArduPlane reads as a roll-only target: attitude and
 #: throttle ignored, pitch- and yaw-rate bits set, the roll-rate bit clear. ArduPlane
 #: (handle_set_attitude_target in ArduPlane/GCS_MAVLink_Plane.cpp) reads the rate bits

@@ -10,14 +10,14 @@ from typing import Any
 
 import numpy as np
 
-from guidance.law.controller import GuidanceCommand, VirtualLeader
-from guidance.law.formation import Motion
-from guidance.law.reparent import PROFILE
-from guidance.law.tree import Link
 from contract.clock import tick_count
 from guidance.guide.autopilot import AutopilotSession
 from guidance.guide.commands import AircraftOutput
 from guidance.guide.telemetry import WindObservation
+from guidance.law.controller import GuidanceCommand, VirtualLeader
+from guidance.law.formation import Motion
+from guidance.law.reparent import PROFILE
+from guidance.law.tree import Link
 from guidance.mission.load import Mission
 
 _COLUMNS = (

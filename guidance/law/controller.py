@@ -15,10 +15,10 @@ from enum import StrEnum
 from guidance.law.adjoint import Offset
 from guidance.law.formation import Motion, follower_target, track_target
 from guidance.law.profile import LeaderProfile
-from guidance.motion.rates import RateEstimator
 from guidance.law.se2 import Pose, unicycle_displacement, wrap_angle
 from guidance.law.tracker import Target, TrackerGains, TrackerOutput
 from guidance.law.tree import FormationTree, Link
+from guidance.motion.rates import RateEstimator
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 from contract.atmosphere import Turbulence
@@ -181,17 +181,22 @@ def _check_gust_overlaps(r: Reader, gusts: tuple[MissionGust, ...], flown: list[
                 )
 
 
+#: (aircraft model, turbulence level, altitude above sea level m) -> the true airspeed its
+#: autopilot holds at least in that turbulence, m/s. The simulator knows its autopilot's
+#: (:func:`aircraft.autopilot_tuning.turbulence_floor_mps`); a real fleet's guidance has none.
+AirspeedFloor = Callable[[str, Turbulence, float], float]
+
+
 def check_turbulence_floor(
-    r: Reader, formation: FormationSpec, fleet: VehicleTables, wind: WindSpec, case: WindCase, home_alt_m: float
+    r: Reader, formation: FormationSpec, fleet: VehicleTables, wind: WindSpec, case: WindCase, home_alt_m: float,
+    turbulence_floor_mps: AirspeedFloor,
 ) -> None:
     """In turbulence the autopilot raises its airspeed floor to stand 3 sigma_u above the
-    stall (:func:`aircraft.autopilot_tuning.turbulence_floor_mps`, docs/aircraft.md):
-    report every JSBSim aircraft whose guaranteed commanded airspeeds reach below it, where
-    its commands would be clamped and the law's guarantee lost."""
+    stall (``turbulence_floor_mps``, docs/aircraft.md): report every JSBSim aircraft whose
+    guaranteed commanded airspeeds reach below it, where its commands would be clamped and
+    the law's guarantee lost."""
     if wind.turbulence is Turbulence.NONE:
         return
-    from aircraft.autopilot_tuning import turbulence_floor_mps  # no JSBSim: the tuning is data
-
     bounds = airspeed_bounds(formation.tree, formation.profile, formation.gains, case.speed_mps, case.ground_root)
     for spec in fleet.specs:
         if spec.aircraft == UNICYCLE:

@@ -12,11 +12,12 @@ import math
 import tomllib
 from pathlib import Path
 
-from guidance.law.controller import FormationSpec, LeaderFrame
-from guidance.law.formation import Classification
 from contract.faults import Fault
 from contract.links import LinkModel
+from guidance.law.controller import FormationSpec, LeaderFrame
+from guidance.law.formation import Classification
 from guidance.mission.checks import (
+    AirspeedFloor,
     WindCase,
     build_tree,
     check_formation,
@@ -58,8 +59,10 @@ __all__ = [
 ]
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Load and validate a mission file; raises MissionError listing every problem."""
+def load_mission(path: str | Path, turbulence_floor_mps: AirspeedFloor | None = None) -> Mission:
+    """Load and validate a mission file; raises MissionError listing every problem. With
+    ``turbulence_floor_mps`` (the simulator's autopilot), a turbulent mission is checked
+    against it too."""
     path = Path(path)
     shown = str(path)
     try:
@@ -70,7 +73,7 @@ def load_mission(path: str | Path) -> Mission:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise MissionError(shown, [("", f"not valid TOML: {err}")]) from None
-    return parse_mission(data, shown)
+    return parse_mission(data, shown, turbulence_floor_mps)
 
 
 def _check_air_and_link(r: Reader, header: MissionTable, wind: WindSpec, fleet: VehicleTables, leader: LeaderTable,
@@ -82,8 +85,9 @@ def _check_air_and_link(r: Reader, header: MissionTable, wind: WindSpec, fleet: 
     check_faults(r, faults, flown, header.duration_s)
 
 
-def parse_mission(data: dict, path: str = "<mission>") -> Mission:
-    """Validate a mission already parsed from TOML; ``path`` names it in messages."""
+def parse_mission(data: dict, path: str = "<mission>", turbulence_floor_mps: AirspeedFloor | None = None) -> Mission:
+    """Validate a mission already parsed from TOML; ``path`` names it in messages;
+    ``turbulence_floor_mps`` as for :func:`load_mission`."""
     r = Reader()
     r.unknown(data, TOP_KEYS, "")
     header = read_mission_table(r, data, default_name=Path(path).stem)
@@ -109,8 +113,9 @@ def parse_mission(data: dict, path: str = "<mission>") -> Mission:
     if tree is not None and leader.profile is not None and gains is not None:
         formation = FormationSpec(tree, leader.profile, gains, fleet.altitudes_m)
         classification = check_formation(r, formation, fleet, WindCase(wind_mps, ground_root))
-        if classification is not None:
-            check_turbulence_floor(r, formation, fleet, wind, WindCase(wind_mps, ground_root), home.alt_m)
+        if classification is not None and turbulence_floor_mps is not None:
+            check_turbulence_floor(r, formation, fleet, wind, WindCase(wind_mps, ground_root), home.alt_m,
+                                   turbulence_floor_mps)
     separation_m = default_min_separation_m(fleet.specs) if header.min_separation_m is None else header.min_separation_m
     # NaN: a wrong value, already reported
     if formation is not None and classification is not None and math.isfinite(separation_m):

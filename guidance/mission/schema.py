@@ -45,16 +45,16 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from contract.atmosphere import Gust, Turbulence
+from contract.clock import Clock
 from contract.envelope import Envelope
+from contract.faults import Fault
 from contract.geodesy import DEFAULT_HOME, Home
+from contract.links import LinkModel
 from guidance.law.controller import FormationSpec, LeaderFrame
 from guidance.law.formation import AirspeedBounds, Classification, airspeed_bounds
 from guidance.law.se2 import Pose
 from guidance.law.tree import FormationTree
 from guidance.motion.wind import WindSource
-from contract.clock import Clock
-from contract.faults import Fault
-from contract.links import LinkModel
 
 UNICYCLE = "unicycle"
 #: The ArduPlane flight modes an aircraft may start in (the bridge flies these).

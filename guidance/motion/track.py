@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import math
 
-from guidance.motion.rates import RateEstimator
 from guidance.law.se2 import wrap_angle
+from guidance.motion.rates import RateEstimator
 
 
 class TrackRateEstimator:

@@ -32,10 +32,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from contract.envelope import GRAVITY_MPS2
 from aircraft.vehicle import VehicleCommand, VehicleState
-from sitl.arduplane.attitude import AttitudeTarget
+from contract.envelope import GRAVITY_MPS2
 from contract.wire.arduplane import Mode
+from sitl.arduplane.attitude import AttitudeTarget
 from sitl.arduplane.navigation import (
     LOITER_RADIUS_DEFAULT_M,
     NavOutput,
@@ -45,8 +45,8 @@ from sitl.arduplane.navigation import (
     loiter,
     loiter_radius_m,
 )
-from sitl.records.outcome import Ignored
 from sitl.arduplane.parameters import Parameters
+from sitl.records.outcome import Ignored
 
 #: ArduPlane's "as fast as possible" for a GUIDED_CHANGE_SPEED or _ALTITUDE rate of 0.
 AS_FAST_AS_POSSIBLE = 1000.0

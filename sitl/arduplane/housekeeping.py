@@ -10,8 +10,8 @@ systems a message is for (:func:`contract.wire.dialect.addressed`).
 
 from __future__ import annotations
 
+from contract.wire.dialect import mavlink
 from sitl.arduplane.parameters import Parameters
-from contract.wire.dialect import AUTOPILOT_COMPONENT, mavlink
 
 
 def _param_id(message: mavlink.MAVLink_message) -> str:

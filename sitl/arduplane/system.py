@@ -1,19 +1,36 @@
 """One hosted MAVLink system: its vehicle and ArduPlane (:class:`~sitl.arduplane.autopilot.Autopilot`),
-its parameters, encoders, telemetry streams, tlog and pending texts; and the check that a
-bridge can host a fleet."""
+its parameters, encoders, telemetry streams, tlog and pending texts."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from typing import Protocol
 
 from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState
-from sitl.arduplane.autopilot import Autopilot
+from contract.geodesy import Home
 from contract.wire.arduplane import Mode
+from contract.wire.dialect import encoder, mavlink, system_id_of
+from sitl.arduplane.autopilot import Autopilot
 from sitl.arduplane.parameters import Parameters, arduplane_parameters
 from sitl.arduplane.streams import TelemetrySchedule
 from sitl.arduplane.telemetry import TelemetryEncoder, body_rates
-from contract.wire.dialect import encoder, mavlink, system_id_of
 from sitl.records.tlog import TlogWriter, tlog_timestamp_us
+
+
+class HostSettings(Protocol):
+    """What a hosted system needs of the bridge's configuration
+    (:class:`sitl.bridge.config.BridgeConfig` has it all)."""
+
+    @property
+    def guidance_hz(self) -> float: ...
+    @property
+    def home(self) -> Home: ...
+    @property
+    def start_unix_s(self) -> float: ...
+    @property
+    def tick_s(self) -> float: ...
+    @property
+    def failsafe_timeout_s(self) -> float: ...
+
 
 class HostedSystem:
     """Vehicle ``index`` as MAVLink system index + 1, starting in ``mode``.
@@ -23,7 +40,7 @@ class HostedSystem:
     """
 
     def __init__(
-        self, index: int, vehicle: Vehicle, config: BridgeConfig, rates_hz: dict[str, float], mode: Mode
+        self, index: int, vehicle: Vehicle, config: HostSettings, rates_hz: dict[str, float], mode: Mode
     ) -> None:
         self.index = index
         self.system_id = system_id_of(index)

@@ -21,8 +21,8 @@ import math
 from typing import TYPE_CHECKING
 
 from contract.wire.arduplane import Mode
-from sitl.records.outcome import Ignored
 from contract.wire.dialect import mavlink
+from sitl.records.outcome import Ignored
 
 if TYPE_CHECKING:
     from sitl.arduplane.autopilot import Autopilot

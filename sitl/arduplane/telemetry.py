@@ -40,11 +40,11 @@ import math
 from dataclasses import dataclass
 
 from aircraft.vehicle import VehicleState
-from sitl.arduplane.autopilot import Autopilot
 from contract.geodesy import degrees_e7, ned_to_geodetic
 from contract.wire.arduplane import FLOWN_BASE_MODE
 from contract.wire.dialect import mavlink
 from contract.wire.framing import framer, pack
+from sitl.arduplane.autopilot import Autopilot
 
 SENSORS = (
     mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO

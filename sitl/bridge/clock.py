@@ -11,14 +11,12 @@ incoming datagrams are served between one tick and the next.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from enum import IntEnum, StrEnum
 from typing import Protocol
 
-from contract.clock import Clock, tick_count
-
+from contract.clock import LOCKSTEP_SPIN_S, Clock
 
 #: Longest single wait on the socket, wall seconds, so stop() is noticed promptly.
 POLL_S = 0.1

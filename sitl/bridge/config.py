@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from contract.geodesy import DEFAULT_HOME, Home
+from aircraft.vehicle import Vehicle
 from contract.clock import Clock, tick_count
 from contract.faults import Fault
-from contract.wire.arduplane import mode_named
+from contract.geodesy import DEFAULT_HOME, Home
 from contract.links import LinkModel
-from aircraft.vehicle import Vehicle
+from contract.wire.arduplane import mode_named
 from sitl.arduplane.streams import resolve_rates_hz
 from sitl.records.records import check_record_names
 

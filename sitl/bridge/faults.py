@@ -9,8 +9,8 @@ from typing import Protocol, cast
 
 from contract.faults import Fault, FaultKind
 from contract.links import Direction
-from contract.wire.dialect import mavlink
 from contract.wire.arduplane import mode_name, mode_named
+from contract.wire.dialect import mavlink
 from sitl.arduplane.commands import change_mode
 from sitl.arduplane.system import HostedSystem
 from sitl.arduplane.telemetry import heartbeat_fields

@@ -20,20 +20,19 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from sitl.bridge import commands
-from sitl.arduplane.attitude import read_attitude_target
-from sitl.bridge.control import ControlOwnership
-from sitl.arduplane.housekeeping import PARAMETER_TYPES, QUIET_TYPES, mission_count, parameter_replies
-from contract.wire.dialect import addressed
 from contract.wire.arduplane import Mode, mode_name
-from sitl.records.outcome import BridgeCounters, Ignored
-from sitl.bridge.reports import Reporter
+from contract.wire.dialect import addressed, mavlink
+from contract.wire.signing import unsigned
+from contract.wire.udp import Address
+from sitl.arduplane import commands
+from sitl.arduplane.attitude import read_attitude_target
+from sitl.arduplane.housekeeping import PARAMETER_TYPES, QUIET_TYPES, mission_count, parameter_replies
 from sitl.arduplane.system import HostedSystem
 from sitl.arduplane.targets import global_target, local_target
 from sitl.arduplane.telemetry import heartbeat_fields
-from contract.wire.dialect import mavlink
-from contract.wire.signing import unsigned
-from contract.wire.udp import Address
+from sitl.bridge.control import ControlOwnership
+from sitl.bridge.reports import Reporter
+from sitl.records.outcome import BridgeCounters, Ignored
 
 
 @dataclass

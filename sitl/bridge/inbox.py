@@ -7,10 +7,10 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
-from sitl.bridge.clock import Heard
-from sitl.records.outcome import BridgeCounters, Ignored
 from contract.wire.dialect import encoder, mavlink
 from contract.wire.udp import Address, Peer
+from sitl.bridge.clock import Heard
+from sitl.records.outcome import BridgeCounters, Ignored
 
 _PARSER_SYSTEM_ID = 255
 

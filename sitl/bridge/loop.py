@@ -43,30 +43,29 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 
-from contract.envelope import coordinated_turn_rate_rps
 from aircraft.vehicle import Vehicle, VehicleCommand
-from sitl.bridge.clock import Heard, Wait, tick_clock
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.control import ControlOwnership
+from contract.envelope import coordinated_turn_rate_rps
+from contract.wire.arduplane import Mode, mode_named
+from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, encoder, mavlink
+from contract.wire.framing import decode_datagram, framer, pack
+from contract.wire.udp import Address, Peer, UdpLink, batch_packets
 from sitl.arduplane.failsafe import Change, FailsafeMonitor
+from sitl.arduplane.streams import resolve_rates_hz
+from sitl.arduplane.system import HostedSystem, clamp_text
+from sitl.arduplane.telemetry import statustext
+from sitl.bridge.clock import Heard, Wait, tick_clock
+from sitl.bridge.config import BridgeConfig, check_fleet
+from sitl.bridge.control import ControlOwnership
 from sitl.bridge.faults import BLOCKS, FaultSchedule, switch_mode
 from sitl.bridge.inbound import Inbound, TickTime
 from sitl.bridge.inbox import DatagramLink, Inbox, new_parser, parse_robustly
-from contract.wire.arduplane import Mode, mode_named
 from sitl.bridge.observers import Observers, TickObserver
-from sitl.records.outcome import BridgeCounters, BridgeResult
-from sitl.radio.radio import Radio
-from sitl.records.records import RunRecords
 from sitl.bridge.reports import Reporter
 from sitl.bridge.sealing import Sealing
-from sitl.arduplane.streams import resolve_rates_hz
-from sitl.arduplane.system import HostedSystem, clamp_text
-from sitl.bridge.config import check_fleet
-from sitl.arduplane.telemetry import statustext
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, encoder, mavlink
-from contract.wire.framing import decode_datagram, framer, pack
+from sitl.radio.radio import Radio
+from sitl.records.outcome import BridgeCounters, BridgeResult
+from sitl.records.records import RunRecords
 from sitl.records.tlog import tlog_timestamp_us
-from contract.wire.udp import Address, Peer, UdpLink, batch_packets
 
 _TIMESYNC = framer("TIMESYNC")
 

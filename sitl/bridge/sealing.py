@@ -12,11 +12,11 @@ the bridge). Nothing flown or recorded depends on them: the tlogs hold packets u
 
 from __future__ import annotations
 
-from sitl.bridge.inbound import TickTime
-from sitl.records.outcome import BridgeCounters
-from sitl.bridge.reports import Reporter
 from contract.wire.signing import Signer, Verifier
 from contract.wire.udp import Address
+from sitl.bridge.inbound import TickTime
+from sitl.bridge.reports import Reporter
+from sitl.records.outcome import BridgeCounters
 
 
 class Sealing:

@@ -14,21 +14,22 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from sitl.campaign.progress import CampaignProgress
+from sitl.campaign.runner import RESULTS_CSV, RESULTS_PARQUET, ROW_NAME, RUNS_DIR, RayMissingError, run_campaign
+from sitl.campaign.spec import load_campaign
+
 #: Rows shown in the closing table; the rest are in results.csv.
 SHOWN_ROWS = 20
 #: The exit code of a campaign stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
 INTERRUPTED_EXIT_CODE = 130
 
 
-def add_campaign_parser(sub: Any) -> None:
-    """The ``campaign`` subcommand on ``sub`` (the parser's subparsers)."""
-    parser = sub.add_parser("campaign", help="fly every variant of a campaign file on Ray (needs the 'campaign' "
-                            "extra): results.csv and results.parquet")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of ``formation campaign``."""
     parser.add_argument("campaign", help="campaign TOML file (docs/campaigns.md)")
     parser.add_argument("--out", help="campaign folder (default runs/CAMPAIGN_NAME); runs done there are skipped")
     parser.add_argument("--address", help="an existing Ray cluster's address (default: start Ray on this machine)")
     parser.add_argument("--workers", type=_positive, help="runs at once on this machine (default: its cores)")
-    parser.set_defaults(handler=campaign_command)
 
 
 def _positive(text: str) -> int:
@@ -55,19 +56,8 @@ def table(rows: list[dict[str, Any]], keys: list[str]) -> str:
     return "\n".join(lines)
 
 
-def campaign_command(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run ``formation campaign``; MissionError (a bad file or variant) is left to the caller."""
-    from sitl.campaign.progress import CampaignProgress
-    from sitl.campaign.runner import (
-        RESULTS_CSV,
-        RESULTS_PARQUET,
-        ROW_NAME,
-        RUNS_DIR,
-        RayMissingError,
-        run_campaign,
-    )
-    from sitl.campaign.spec import load_campaign
-
     campaign = load_campaign(args.campaign)
     out_dir = Path(args.out) if args.out else Path("runs") / campaign.name
     bar = CampaignProgress(campaign.name)

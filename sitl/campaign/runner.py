@@ -28,9 +28,10 @@ from pathlib import Path
 from typing import Any
 
 import sitl
+from guidance.mission.load import MissionError
 from sitl.campaign import toml_out
 from sitl.campaign.spec import Campaign, Variant
-from guidance.mission.load import MissionError, load_mission
+from sitl.mission import load_mission
 from sitl.runs.in_process import run_mission_in_process
 from sitl.runs.orchestrate import MISSION_COPY, RunError, run_mission
 

@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from guidance.mission.load import Mission, MissionError, parse_mission
+from guidance.mission.load import Mission, MissionError
 from guidance.mission.reader import Reader, type_name
+from sitl.mission import parse_mission
 
 CAMPAIGN_KEYS = {"name", "mission", "seed", "samples", "transport", "keep_rrd", "cpus_per_run"}
 #: How each run is flown: bridge and guidance processes over loopback UDP (as ``formation

@@ -17,8 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from guidance.mission.load import Mission, MissionError
+from sitl.mission import load_mission
 from sitl.records.truth import Truth, load_truth
-from guidance.mission.load import Mission, MissionError, load_mission
 from sitl.runs.tracks import Track, member_tracks, relative_positions, target_distances
 
 #: The figures written, by file name.

@@ -30,11 +30,10 @@ from __future__ import annotations
 import copy
 import heapq
 import itertools
-import math
 import random
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, fields, replace
-from enum import Enum, StrEnum
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 from contract.links import Direction, LinkModel

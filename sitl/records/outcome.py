@@ -32,8 +32,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 
-from sitl.radio.radio import LinkCounts
 from contract.wire.dialect import mavlink
+from sitl.radio.radio import LinkCounts
 
 
 class Ignored(StrEnum):

@@ -10,8 +10,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from sitl.records.outcome import BridgeResult
-from sitl.records.truth import TruthRecorder
 from sitl.records.tlog import TlogWriter
+from sitl.records.truth import TruthRecorder
 
 
 def check_record_names(names: Sequence[str]) -> None:

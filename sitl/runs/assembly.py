@@ -1,6 +1,7 @@
-"""The parts of a run, built one way for every transport: ``formation sitl`` and ``formation
-guide`` (two processes over MAVLink on UDP) and the in-process run
-(:mod:`sitl.runs.in_process`) call these, so both fly the same bridge and the same client.
+"""The simulator's parts of a run, built one way for every transport: ``formation sitl``
+(a process of its own, over MAVLink on UDP) and the in-process run
+(:mod:`sitl.runs.in_process`) call these, so both fly the same bridge; the guidance client
+of both is :func:`guidance.guide.command.guidance_client`.
 """
 
 from __future__ import annotations
@@ -9,16 +10,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from contract.clock import Clock
-from sitl.bridge.config import BridgeConfig
 from contract.faults import Fault
-from sitl.bridge.observers import TickObserver
 from contract.links import LinkModel
-from guidance.guide.client import GuidanceClient
-from guidance.guide.links import ConnectPlan
-from guidance.guide.telemetry import WindSource
+from guidance.mission.links import with_command_line
 from guidance.mission.load import Mission
+from sitl.bridge.config import BridgeConfig
+from sitl.bridge.observers import TickObserver
+from sitl.runs.progress import ProgressFile
+from sitl.viewer.logger import RerunLogger
 from sitl.viewer.output import RerunOutput
-from contract.wire.memory import GuidanceEnd
 
 
 def link_and_faults(
@@ -26,8 +26,6 @@ def link_and_faults(
 ) -> tuple[LinkModel, tuple[Fault, ...]]:
     """The mission's link and faults with ``--link``, ``--fault`` and ``--mute`` values
     (docs/links-and-faults.md); ValueError with a one-line message naming the option."""
-    from guidance.mission.links import with_command_line
-
     return with_command_line(mission.link, mission.faults, [v.name for v in mission.vehicles], mission.duration_s,
                              link, faults, mutes)
 
@@ -74,22 +72,7 @@ def bridge_observers(
     (:class:`~sitl.runs.progress.ProgressFile`) when ``progress_file`` is."""
     observers: list[TickObserver] = []
     if rerun is not None:
-        from sitl.viewer.logger import RerunLogger
-
         observers.append(RerunLogger(mission, rerun))
     if progress_file is not None:
-        from sitl.runs.progress import ProgressFile
-
         observers.append(ProgressFile(progress_file))
     return observers
-
-
-def guidance_client(
-    mission: Mission, plan: ConnectPlan, out_dir: Path | None, wind_source: str | None = None,
-    links: Sequence[GuidanceEnd] | None = None,
-) -> GuidanceClient:
-    """The guidance client of ``mission`` over ``plan``'s links (or ``links``, already open),
-    writing guidance.npz and guidance.json into ``out_dir``; wind_source: a
-    :class:`WindSource` value (auto, message, estimate, none or gusts; None: the mission's)."""
-    source = mission.wind_source if wind_source is None else WindSource(wind_source)
-    return GuidanceClient(mission, plan, out_dir, wind_source=source, links=links)

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from sitl.records.truth import Truth
 from guidance.mission.load import Mission
+from sitl.records.truth import Truth
 from sitl.runs.tracks import GuidanceRecord, Track, convergence_time, effective_distances, target_distances
 
 #: What a fault's events text starts with: its kind (sitl.bridge.faults.FaultKind's value).

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from sitl.records.truth import Truth, load_truth
 from guidance.mission.load import UNICYCLE, Mission, VehicleSpec
+from sitl.records.truth import Truth, load_truth
 from sitl.runs.recovery import FaultRecovery, fault_recoveries
 from sitl.runs.separation import Separation, closest_approach
 from sitl.runs.tracks import (

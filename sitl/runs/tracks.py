@@ -19,8 +19,8 @@ import numpy as np
 from guidance.law.adjoint import Offset, adjoint_orbit_parts
 from guidance.law.controller import VirtualLeader
 from guidance.law.se2 import relative_parts
-from sitl.records.truth import Truth
 from guidance.mission.load import Mission
+from sitl.records.truth import Truth
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from aircraft.vehicle import VehicleCommand, VehicleState
-from guidance.law.controller import VirtualLeader
 from contract.clock import tick_count
+from guidance.law.controller import VirtualLeader
 from guidance.mission.load import Mission
 from sitl.runs.tracks import Track, adjoint_targets, convergence_time, relative_positions, target_distances
 from sitl.viewer.blueprint import TIMELINE, default_blueprint, length_scale_m, log_static, member_colors

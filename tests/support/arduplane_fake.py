@@ -21,9 +21,11 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from guidance.guide.client import GuidanceClient
-from guidance.mission.load import load_mission
+from sitl.mission import load_mission
 
-ROOT = Path(__file__).resolve().parents[1]
+from helpers import REPO_ROOT
+
+ROOT = REPO_ROOT
 G = 9.80665
 GUIDED, LOITER, RTL = 15, 12, 11
 NEW_PARAMS = {"ROLL_LIMIT_DEG": 45.0, "AIRSPEED_MIN": 0.01, "AIRSPEED_MAX": 1.0}

@@ -23,8 +23,8 @@ import numpy as np
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from contract.envelope import envelope_for
 from aircraft.unicycle import Unicycle
+from contract.envelope import envelope_for
 from sitl.bridge.config import BridgeConfig
 from sitl.records.truth import Truth, load_truth
 

@@ -12,11 +12,13 @@ from pathlib import Path
 import numpy as np
 from pymavlink import mavutil
 
+from sitl.mission import load_mission
 from sitl.records.truth import Truth, load_truth
-from guidance.mission.load import load_mission
 from sitl.runs.orchestrate import run_mission
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+from helpers import REPO_ROOT
+
+MISSIONS = REPO_ROOT / "missions"
 #: Every shipped mission, by name.
 SHIPPED = tuple(sorted(p.stem for p in MISSIONS.glob("*.toml")))
 

@@ -9,13 +9,13 @@ import socket
 import threading
 from pathlib import Path
 
+from contract.wire.arduplane import Mode
+from contract.wire.dialect import encoder, mavlink
+from guidance.guide.client import GuidanceClient
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
-from contract.wire.arduplane import Mode
 from sitl.records.truth import Truth, load_truth
-from guidance.guide.client import GuidanceClient
 from sitl.runs.fleet import build_vehicles
-from contract.wire.dialect import encoder, mavlink
 
 GROUND_STATION_SYSTEM_ID = 255
 

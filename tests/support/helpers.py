@@ -5,7 +5,9 @@ from pathlib import Path
 
 from contract.wire.dialect import mavlink
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+#: The repository: tests/support/ is two folders below it.
+REPO_ROOT = Path(__file__).resolve().parents[2]
+MISSIONS = REPO_ROOT / "missions"
 
 
 def short_mission(tmp_path: Path, name: str, duration_s: float) -> Path:

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 from forge import ATTACKER_COMPONENT_ID, ATTACKER_SYSTEM_ID, Forge, ForgeConfig, Kind
+
 from contract.wire.dialect import encoder, mavlink
 
 Address = tuple[str, int]

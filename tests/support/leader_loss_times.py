@@ -25,10 +25,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ground_station import fly_with_ground_station
 
 from contract.wire.arduplane import Mode
-from guidance.mission.load import load_mission
+from sitl.mission import load_mission
 from sitl.runs.tracks import effective_distances, load_guidance_record, member_tracks
 
-MISSION = Path(__file__).resolve().parents[1] / "missions" / "strict_tree_c172p.toml"
+from helpers import REPO_ROOT
+
+MISSION = REPO_ROOT / "missions" / "strict_tree_c172p.toml"
 CASES = (("mid-tree parent", "left", 120.0, 180.0, 300.0), ("flown root", "lead", 120.0, 150.0, 400.0),
          ("flown root, 2 min away", "lead", 120.0, 240.0, 500.0))
 

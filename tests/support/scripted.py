@@ -14,8 +14,8 @@ import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
 from contract.wire.arduplane import ROLL_ONLY_TYPE_MASK, Mode
+from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
 from contract.wire.framing import decode_datagram, pack
 from contract.wire.udp import MAX_DATAGRAM_BYTES, batch_packets
 from sitl.bridge.config import BridgeConfig
