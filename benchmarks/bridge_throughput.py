@@ -38,8 +38,6 @@ PHYSICS_DT_S = 1.0 / 120.0
 
 def vehicles(aircraft: str | None = None) -> list:
     if aircraft is not None:
-        from aircraft.jsbsim_aircraft import JSBSimAircraft
-
         return [
             JSBSimAircraft(f"uav{i}", aircraft, -50.0 * i, 30.0 * i, 0.0, 40.0, 300.0, physics_hz=1 / PHYSICS_DT_S)
             for i in range(N_VEHICLES)

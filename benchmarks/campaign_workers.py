@@ -34,13 +34,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from sitl.campaign.runner import _import_ray, run_campaign
+from sitl.campaign.ray_cluster import ray_for
+from sitl.campaign.runner import run_campaign
 from sitl.campaign.spec import TRANSPORTS, Campaign, load_campaign
 
 
 def ray_start_s() -> float:
     """Wall time of a quiet local ``ray.init`` (as the campaign starts it), s."""
-    ray = _import_ray(local=True)  # on the loopback address, as the campaign starts it
+    ray = ray_for(local=True)  # on the loopback address, as the campaign starts it
     start = time.perf_counter()
     ray.init(num_cpus=1, include_dashboard=False, logging_level=logging.ERROR, log_to_driver=False)
     elapsed = time.perf_counter() - start

@@ -25,8 +25,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sitl.bridge.faults import FaultKind  # noqa: E402
-from sitl.mission.load import load_mission  # noqa: E402
+from contract.faults import FaultKind
+from sitl.mission import load_mission  # noqa: E402
 from sitl.runs.orchestrate import run_mission  # noqa: E402
 
 MISSION = ROOT / "missions" / "circle_c172p.toml"

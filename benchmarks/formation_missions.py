@@ -29,7 +29,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sitl.mission.load import MissionError, load_mission  # noqa: E402
+from guidance.mission.load import MissionError  # noqa: E402
+from sitl.mission import load_mission  # noqa: E402
 from sitl.runs.orchestrate import run_mission  # noqa: E402
 
 MISSIONS = [

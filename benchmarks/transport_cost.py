@@ -27,7 +27,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sitl.mission.load import Mission, load_mission  # noqa: E402
+from guidance.mission.load import Mission  # noqa: E402
+from sitl.mission import load_mission  # noqa: E402
 from sitl.runs.in_process import run_mission_in_process  # noqa: E402
 from sitl.runs.orchestrate import run_mission, write_fresh_key  # noqa: E402
 

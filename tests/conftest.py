@@ -1,6 +1,8 @@
 """Shared test settings: hypothesis runs derandomized, so every run draws the same cases;
 the shipped missions are flown at most once per pytest run (``flights``)."""
 
+import importlib
+
 import pytest
 from hypothesis import HealthCheck, settings
 
@@ -16,6 +18,8 @@ settings.load_profile("formation")
 @pytest.fixture(scope="session")
 def flights(tmp_path_factory):
     """fly(name) -> Flight: each shipped mission flown at most once per pytest run."""
-    from flights import flight_cache  # imported here: only the mission tests pay for it
-
-    return flight_cache(tmp_path_factory.mktemp)
+    # Imported when the fixture is first used, not at the top: every test run loads this
+    # conftest, and the flights module pulls in the whole simulator (run_mission, pymavlink,
+    # the truth records), so only the mission tests should pay for it.
+    flights_module = importlib.import_module("flights")
+    return flights_module.flight_cache(tmp_path_factory.mktemp)

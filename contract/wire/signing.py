@@ -19,6 +19,7 @@ so a ground station given the passphrase verifies and signs as the bridge does.
 
 from __future__ import annotations
 
+import ipaddress
 import hashlib
 import struct
 import time
@@ -251,8 +252,6 @@ def check_exposure(host: str, outputs: list[tuple[str, int]] | tuple[tuple[str, 
 
 def is_loopback(host: str) -> bool:
     """Whether ``host`` is a loopback address (127.0.0.0/8, ::1 or localhost)."""
-    import ipaddress
-
     if host == "localhost":
         return True
     try:

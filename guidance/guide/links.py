@@ -31,6 +31,8 @@ from collections.abc import Container, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
+from pymavlink import mavutil
+
 from contract.wire.dialect import mavlink
 from contract.wire.framing import decode_or_parse
 from contract.wire.memory import GuidanceEnd
@@ -287,8 +289,6 @@ class PymavlinkLink:
     """Any other transport, through pymavlink's ``mavlink_connection``."""
 
     def __init__(self, spec: LinkSpec, source_system: int, source_component: int) -> None:
-        from pymavlink import mavutil
-
         self.spec = spec
         self.undecoded = 0
         self._signing = None if spec.signing_key is None else LinkSigning(spec.signing_key)

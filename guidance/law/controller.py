@@ -15,10 +15,10 @@ from enum import StrEnum
 from guidance.law.adjoint import Offset
 from guidance.law.formation import Motion, follower_target, track_target
 from guidance.law.profile import LeaderProfile
+from guidance.law.rates import RateEstimator
 from guidance.law.se2 import Pose, unicycle_displacement, wrap_angle
 from guidance.law.tracker import Target, TrackerGains, TrackerOutput
 from guidance.law.tree import FormationTree, Link
-from guidance.motion.rates import RateEstimator
 
 
 @dataclass(frozen=True)
@@ -27,7 +27,7 @@ class FormationSpec:
 
     tree: members and offsets. profile: the root's (v0, omega0) over time. gains: k1, k2
     and saturations. altitudes_m: altitude command per vehicle, m above home (missing: 0).
-    rate_window_s: window of the parents' (v', omega') estimates (:mod:`guidance.motion.rates`).
+    rate_window_s: window of the parents' (v', omega') estimates (:mod:`guidance.law.rates`).
     """
 
     tree: FormationTree

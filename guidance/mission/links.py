@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from contract.faults import DEFAULT_FAULT_MODE, FAULT_MODES, Fault, FaultKind, fault_problems
-from contract.links import DEFAULT_LINK_SEED, Direction, LinkLayer, LinkModel, LinkSettings
+from contract.faults import DEFAULT_FAULT_MODE, FAULT_MODES, Fault, FaultKind, fault_problems, parse_fault, parse_mute
+from contract.links import DEFAULT_LINK_SEED, Direction, LinkLayer, LinkModel, LinkSettings, parse_link_text
 from guidance.mission.reader import Reader, join, type_name
 from guidance.mission.schema import FAULT_KEYS, LINK_DIRECTION_KEYS, LINK_KEYS, LINK_VEHICLE_KEYS
 
@@ -112,9 +112,6 @@ def with_command_line(
 ) -> tuple[LinkModel, tuple[Fault, ...]]:
     """A mission's link and faults with ``--link`` over the base values and ``--fault`` and
     ``--mute`` added; ValueError with a one-line message naming the option at fault."""
-    from contract.faults import parse_fault, parse_mute
-    from contract.links import parse_link_text
-
     if link_text is not None:
         try:
             link = link.with_base(*parse_link_text(link_text))

@@ -4,7 +4,7 @@ An autopilot's body yaw rate r is not the turn rate of eq. (1): in a banked turn
 about psi' cos(phi), 13 % low at 30 degrees of bank. The track's direction
 chi = atan2(v_east, v_north) turns at the rate the formation law means, so guidance
 takes omega as the slope of chi over the samples of the last ``window_s`` seconds
-(:class:`guidance.motion.rates.RateEstimator`), with chi unwrapped so a track that crosses
+(:class:`guidance.law.rates.RateEstimator`), with chi unwrapped so a track that crosses
 +-pi does not jump by 2 pi. Samples are stamped with the time they were measured and
 may come at irregular intervals, with gaps: across a gap longer than the window the rate
 is the secant of the unwrapped track (its turn count is right while the vehicle turns less
@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import math
 
+from guidance.law.rates import RateEstimator
 from guidance.law.se2 import wrap_angle
-from guidance.motion.rates import RateEstimator
 
 
 class TrackRateEstimator:

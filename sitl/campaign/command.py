@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from sitl.campaign.progress import CampaignProgress
-from sitl.campaign.runner import RESULTS_CSV, RESULTS_PARQUET, ROW_NAME, RUNS_DIR, RayMissingError, run_campaign
+from sitl.campaign.ray_cluster import RayMissingError
+from sitl.campaign.runner import RESULTS_CSV, RESULTS_PARQUET, ROW_NAME, RUNS_DIR, run_campaign
 from sitl.campaign.spec import load_campaign
 
 #: Rows shown in the closing table; the rest are in results.csv.

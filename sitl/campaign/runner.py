@@ -30,6 +30,8 @@ from typing import Any
 import sitl
 from guidance.mission.load import MissionError
 from sitl.campaign import toml_out
+from sitl.campaign.parquet import write_parquet
+from sitl.campaign.ray_cluster import ray_for
 from sitl.campaign.spec import Campaign, Variant
 from sitl.mission import load_mission
 from sitl.runs.in_process import run_mission_in_process
@@ -48,11 +50,6 @@ RESULTS_PARQUET = "results.parquet"
 FIGURES = ("status", "reason", "ok", "converged", "worst_settled_error_m", "worst_final_error_m",
            "worst_convergence_time_s", "min_stall_margin_mps", "min_separation_m", "setpoints_rejected",
            "real_time_factor", "wall_time_s")
-RAY_MISSING = "formation campaign needs Ray: pip install 'formation[campaign]'"
-
-
-class RayMissingError(RuntimeError):
-    """Ray (the ``campaign`` extra) is not importable."""
 
 
 @dataclass(frozen=True)
@@ -198,24 +195,14 @@ def columns(campaign: Campaign) -> list[str]:
 
 def write_tables(out_dir: Path, names: list[str], rows: list[dict[str, Any]]) -> None:
     """Write results.csv and results.parquet (each whole, through a temporary file)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     partial = out_dir / (RESULTS_CSV + ".partial")
     with partial.open("w", newline="") as file:
         writer = csv.DictWriter(file, names, extrasaction="ignore")
         writer.writeheader()
         writer.writerows({k: _cell(r.get(k)) for k in names} for r in rows)
     partial.replace(out_dir / RESULTS_CSV)
-    arrays = []
-    for name in names:
-        values = [r.get(name) for r in rows]
-        try:
-            arrays.append(pa.array(values))
-        except (pa.ArrowInvalid, pa.ArrowTypeError):  # a grid mixing kinds of value: kept as text
-            arrays.append(pa.array([None if v is None else str(v) for v in values]))
     partial = out_dir / (RESULTS_PARQUET + ".partial")
-    pq.write_table(pa.Table.from_arrays(arrays, names=names), partial)
+    write_parquet(partial, names, rows)
     partial.replace(out_dir / RESULTS_PARQUET)
 
 
@@ -223,27 +210,6 @@ def _cell(value: Any) -> Any:
     if isinstance(value, float) and math.isnan(value):
         return "nan"
     return "" if value is None else value
-
-
-#: Ray's switch between a node reachable by others (its default on Linux) and one on the
-#: loopback address alone (its default on macOS and Windows).
-RAY_CLUSTER_SWITCH = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
-
-
-def _import_ray(local: bool = False) -> Any:
-    """Ray, imported; ``local``: a Ray started here binds its servers to the loopback
-    address only, as everything of ours does unless asked (Ray's servers listen on every
-    interface when its node may be joined by others)."""
-    if local:
-        os.environ[RAY_CLUSTER_SWITCH] = "0"  # read when Ray is first imported ...
-    try:
-        import ray
-        import ray._private.ray_constants as constants
-    except ImportError:
-        raise RayMissingError(RAY_MISSING) from None
-    if local:
-        constants.ENABLE_RAY_CLUSTER = False  # ... and here, when it was imported before
-    return ray
 
 
 def _start_ray(ray: Any, address: str | None, workers: int | None) -> bool:
@@ -274,7 +240,7 @@ def run_campaign(
     a mission; RayMissingError without Ray.
     """
     campaign.check()
-    ray = _import_ray(local=not address)
+    ray = ray_for(local=not address)
     out_dir.mkdir(parents=True, exist_ok=True)
     check_folder(out_dir, campaign)
     variants = campaign.variants()

@@ -24,7 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("sitl.cli.demo", "fly the paper's numerical example (Sec. V-A) in process and print it"),
     "validate": ("sitl.cli.validate", "check a mission file without flying it"),
     "sitl": ("sitl.cli.bridge", "host a mission's vehicles as MAVLink systems (the SITL bridge)"),
-    "guide": ("guidance.guide.command", "run the formation guidance against a MAVLink endpoint"),
+    "guide": ("guidance.command", "run the formation guidance against a MAVLink endpoint"),
     "run": ("sitl.cli.run", "fly a mission: bridge + guidance over MAVLink, tlogs and summary.json"),
     "plot": ("sitl.cli.plot", "write PNG figures of a run or campaign folder (needs the 'plot' extra)"),
     "campaign": ("sitl.campaign.command", "fly every variant of a campaign file on Ray (needs the 'campaign' "

@@ -10,7 +10,7 @@ from pathlib import Path
 from contract.clock import Clock
 from contract.wire.signing import check_exposure
 from contract.wire.udp import write_port_file
-from guidance.guide.options import add_signing_flag, signing_key
+from guidance.command import add_signing_flag, signing_key
 from sitl.bridge.loop import Bridge
 from sitl.cli.options import add_link_flags, add_rerun_flags, command_line_link, endpoint, rerun_output
 from sitl.mission import load_mission

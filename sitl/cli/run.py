@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from guidance.guide.options import add_signing_flag, add_wind_source_flag, signing_key
+from guidance.command import add_signing_flag, add_wind_source_flag, signing_key
 from sitl.cli.options import add_link_flags, add_rerun_flags, command_line_link, rerun_output
 from sitl.mission import load_mission
 from sitl.runs.orchestrate import RRD_NAME, RunError, run_mission

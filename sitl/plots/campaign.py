@@ -5,7 +5,7 @@ and success maps over pairs of parameters, every run told apart by what became o
 passed every check, flew and failed a check, or could not fly (docs/campaigns.md). The
 varied parameters are the columns between ``seed`` and ``status``. The table is read with
 the csv module, so no pyarrow is needed; matplotlib (the ``plot`` extra) is imported
-lazily, with the Agg backend, by :func:`sitl.plots.run._pyplot`.
+with the Agg backend, by :mod:`sitl.plots.figures`.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from sitl.campaign.runner import CAMPAIGN_RECORD, RESULTS_CSV
-from sitl.plots.run import PlotError, _pyplot, plot_run
+from sitl.plots.figures import PlotError, pyplot
+from sitl.plots.run import plot_run
 
 #: The outcomes drawn, by column, with their axis labels. The wall time and real-time
 #: factor are left out: they measure the machine's load, not the parameters' effect.
@@ -332,7 +333,7 @@ def campaign_figures(results: Results, maps: Sequence[str] | None = None,
     pairs = map_pairs(results, maps)
     if not pairs and note is not None:
         note(f"no success map: {results.path} varies one key ({results.parameters[0].key}); a map needs two")
-    plt = _pyplot()
+    plt = pyplot()
     makers: list[tuple[str, Callable[..., Any], tuple[str, ...]]] = [
         (f"outcome_{name}.png", outcome_figure, (name,)) for name in OUTCOMES]
     makers += [(f"map_{x}_vs_{y}.png", map_figure, (x, y)) for x, y in pairs]
@@ -351,7 +352,7 @@ def plot_campaign(campaign_dir: Path, out_dir: Path | None = None, maps: Sequenc
                   note: Callable[[str], None] | None = None) -> list[Path]:
     """Write the figures of the campaign in ``campaign_dir`` (see :func:`campaign_figures`)
     into ``out_dir`` (default ``campaign_dir/figures``); returns the files written."""
-    plt = _pyplot()
+    plt = pyplot()
     figs = campaign_figures(read_results(Path(campaign_dir)), maps, note)
     out = Path(out_dir) if out_dir is not None else Path(campaign_dir) / "figures"
     out.mkdir(parents=True, exist_ok=True)

@@ -3,10 +3,10 @@
 Reads what ``formation run`` leaves in a run folder: truth.npz (the simulator's truth),
 mission.toml (the mission, copied there by the run), summary.json and, when present,
 guidance.npz (the commands guidance computed). Targets and relative positions come from
-:mod:`sitl.runs.tracks`, as summary.json's do, so the figures agree with it: each
+:mod:`sitl.records.tracks`, as summary.json's do, so the figures agree with it: each
 member's heading is its air-relative track angle; the darts drawn for the aircraft
-point along their noses (the yaw). Needs matplotlib (the
-``plot`` extra); it is imported here only, with the Agg backend (no display needed).
+point along their noses (the yaw). Needs matplotlib (the ``plot`` extra,
+:mod:`sitl.plots.figures`).
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ import numpy as np
 
 from guidance.mission.load import Mission, MissionError
 from sitl.mission import load_mission
+from sitl.plots.figures import PlotError, pyplot
 from sitl.records.truth import Truth, load_truth
-from sitl.runs.tracks import Track, member_tracks, relative_positions, target_distances
+from sitl.records.tracks import Track, member_tracks, relative_positions, target_distances
 
 #: The figures written, by file name.
 FIGURES = (
@@ -35,21 +36,6 @@ FIGURES = (
 SNAPSHOTS = 5
 _DPI = 120
 _VIRTUAL_COLOR = "0.55"
-
-
-class PlotError(RuntimeError):
-    """A run folder that cannot be plotted (missing files, no matplotlib)."""
-
-
-def _pyplot() -> Any:
-    try:
-        import matplotlib
-    except ImportError:
-        raise PlotError("matplotlib is not installed; install the plot extra: pip install 'formation[plot]'") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _load_run(run_dir: Path) -> tuple[Mission, Truth, dict, dict | None]:
@@ -85,7 +71,7 @@ def plot_run(run_dir: Path, out_dir: Path | None = None) -> list[Path]:
     ``run_dir/figures``); returns the files written."""
     run_dir = Path(run_dir)
     mission, truth, summary, guidance = _load_run(run_dir)
-    plt = _pyplot()
+    plt = pyplot()
     out_dir = Path(out_dir) if out_dir is not None else run_dir / "figures"
     out_dir.mkdir(parents=True, exist_ok=True)
     tracks = member_tracks(mission, truth)

@@ -1,7 +1,7 @@
 """The simulator's parts of a run, built one way for every transport: ``formation sitl``
 (a process of its own, over MAVLink on UDP) and the in-process run
 (:mod:`sitl.runs.in_process`) call these, so both fly the same bridge; the guidance client
-of both is :func:`guidance.guide.command.guidance_client`.
+of both is :func:`guidance.command.guidance_client`.
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ aircraft never fly the same turbulence and a run repeats bit for bit.
 
 from __future__ import annotations
 
+from aircraft.jsbsim_aircraft import JSBSimAircraft
 from aircraft.unicycle import Unicycle
 from aircraft.vehicle import MAX_SEED, Vehicle
 from guidance.mission.schema import UNICYCLE, Mission, WindSpec
@@ -48,8 +49,6 @@ def build_vehicles(mission: Mission) -> list[Vehicle]:
                     spec.altitude_m, spec.envelope, physics_dt_s=dt_s,
                 )
             else:
-                from aircraft.jsbsim_aircraft import JSBSimAircraft  # JSBSim loads only when flown
-
                 vehicle = JSBSimAircraft(
                     spec.name, spec.aircraft, spec.north_m, spec.east_m, spec.heading_rad, spec.airspeed_mps,
                     spec.altitude_m, physics_hz=mission.rates.physics_hz,

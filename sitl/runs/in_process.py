@@ -27,9 +27,9 @@ from typing import TextIO
 
 from contract.wire.memory import MemoryPipe, PipeClosedError
 from contract.wire.signing import KeyFileError, read_key_file
+from guidance.command import guidance_client
 from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
 from guidance.guide.client import GuidanceClient
-from guidance.guide.command import guidance_client
 from guidance.guide.links import ConnectPlan, LinkError, LinkSigning, LinkSpec
 from guidance.mission.load import Mission
 from sitl.bridge.inbox import new_parser

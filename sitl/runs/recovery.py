@@ -19,7 +19,7 @@ import numpy as np
 
 from guidance.mission.load import Mission
 from sitl.records.truth import Truth
-from sitl.runs.tracks import GuidanceRecord, Track, convergence_time, effective_distances, target_distances
+from sitl.records.tracks import GuidanceRecord, Track, convergence_time, effective_distances, target_distances
 
 #: What a fault's events text starts with: its kind (sitl.bridge.faults.FaultKind's value).
 _START, _END = "fault_start", "fault_end"

@@ -21,7 +21,7 @@ from guidance.mission.load import UNICYCLE, Mission, VehicleSpec
 from sitl.records.truth import Truth, load_truth
 from sitl.runs.recovery import FaultRecovery, fault_recoveries
 from sitl.runs.separation import Separation, closest_approach
-from sitl.runs.tracks import (
+from sitl.records.tracks import (
     GuidanceRecord,
     Track,
     final_parent,

@@ -2,5 +2,5 @@
 store (``buffer``), where the recording goes and the viewer process (``output``), how it
 looks and the default blueprint (``blueprint``), and reading an .rrd back (``reading``).
 May import ``guidance``, ``aircraft``, ``sitl.mission``, the run geometry of
-``sitl.runs.tracks`` and the tick count of ``sitl.bridge.clock``; not ``sitl.wire``.
+``sitl.records.tracks`` and the tick count of ``sitl.bridge.clock``; not ``sitl.wire``.
 """

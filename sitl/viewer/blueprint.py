@@ -1,18 +1,16 @@
 """How a recording looks: the timeline, colours and marker sizes, the static styling of
 every entity, the mission's text panel and the default blueprint (the layout a viewer
-opens with). Imports rerun-sdk only inside the functions that log or build a layout.
+opens with). Takes rerun-sdk from :mod:`sitl.viewer.sdk`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 from guidance.mission.load import Mission
-
-if TYPE_CHECKING:
-    import rerun
+from sitl.viewer.sdk import rr, rrb
 
 #: The timeline every row is on, in seconds of simulation time.
 TIMELINE = "sim_time"
@@ -95,11 +93,9 @@ def series_styles(name: str, rgb: RGB, follower: bool) -> dict[str, SeriesStyle]
     return styles
 
 
-def log_static(rec: rerun.RecordingStream, mission: Mission, colors: dict[str, RGB]) -> None:
+def log_static(rec: rr.RecordingStream, mission: Mission, colors: dict[str, RGB]) -> None:
     """Log what never changes: the 3-D frame, the mission text, and the colour, label and
     size of every marker and series (``colors`` by member name, a virtual root too)."""
-    import rerun as rr
-
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)  # x east, y north, z up
     rec.log("mission", rr.TextDocument(mission_markdown(mission), media_type="text/markdown"), static=True)
     virtual = mission.tree.root.name if mission.virtual_root is not None else None
@@ -117,10 +113,8 @@ def log_static(rec: rerun.RecordingStream, mission: Mission, colors: dict[str, R
                     rr.SeriesLines(names=style.label, colors=[style.rgb], widths=[style.width]), static=True)
 
 
-def _log_member_markers(rec: rerun.RecordingStream, name: str, rgb: RGB, label: str) -> None:
+def _log_member_markers(rec: rr.RecordingStream, name: str, rgb: RGB, label: str) -> None:
     """A member's heading arrow and trail, on the map and in 3-D (negative radii are UI points)."""
-    import rerun as rr
-
     for space, arrows in (("map", rr.Arrows2D), ("world", rr.Arrows3D)):
         rec.log(f"{space}/{name}/pose", arrows.from_fields(colors=[rgba(rgb)], labels=[label],
                                                          show_labels=True, radii=[-2.0]), static=True)
@@ -128,10 +122,8 @@ def _log_member_markers(rec: rerun.RecordingStream, name: str, rgb: RGB, label: 
         rec.log(f"{space}/{name}/trail", strips.from_fields(colors=[rgba(rgb, 170)], radii=[-1.0]), static=True)
 
 
-def _log_target_markers(rec: rerun.RecordingStream, name: str, rgb: RGB) -> None:
+def _log_target_markers(rec: rr.RecordingStream, name: str, rgb: RGB) -> None:
     """A follower's target: a faint arrow on the map, a faint point in 3-D."""
-    import rerun as rr
-
     rec.log(f"map/{name}/target", rr.Arrows2D.from_fields(
         colors=[rgba(rgb, 90)], labels=[f"{name} target"], show_labels=False, radii=[-1.5]), static=True)
     rec.log(f"world/{name}/target", rr.Points3D.from_fields(colors=[rgba(rgb, 90)], radii=[-4.0]), static=True)
@@ -151,8 +143,6 @@ def mission_markdown(mission: Mission) -> str:
 
 def default_blueprint(mission: Mission) -> Any:
     """The layout a viewer opens with: the top-down formation and the airspeeds first."""
-    import rerun.blueprint as rrb
-
     names = [v.name for v in mission.vehicles]
     followers = [m.name for m in mission.tree.followers if m.name in names]
 

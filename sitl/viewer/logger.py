@@ -21,7 +21,7 @@ import logging
 import threading
 import time
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -29,13 +29,11 @@ from aircraft.vehicle import VehicleCommand, VehicleState
 from contract.clock import tick_count
 from guidance.law.controller import VirtualLeader
 from guidance.mission.load import Mission
-from sitl.runs.tracks import Track, adjoint_targets, convergence_time, relative_positions, target_distances
+from sitl.records.tracks import Track, adjoint_targets, convergence_time, relative_positions, target_distances
 from sitl.viewer.blueprint import TIMELINE, default_blueprint, length_scale_m, log_static, member_colors
 from sitl.viewer.buffer import ALT, CMD_ALT, CMD_V, CMD_W, FLOWN_V, FLOWN_W, HDG, TRK, WE, WN, E, N, TickBuffer, V, W
 from sitl.viewer.output import RerunOutput, open_sinks
-
-if TYPE_CHECKING:
-    import rerun
+from sitl.viewer.sdk import rr
 
 log = logging.getLogger(__name__)
 
@@ -183,10 +181,8 @@ class RerunLogger:
             raise self._setup_error
 
     def _start(self) -> None:
-        import rerun as rr
-
         self._rr = rr
-        rec: rerun.RecordingStream = rr.RecordingStream(APPLICATION_ID)
+        rec: rr.RecordingStream = rr.RecordingStream(APPLICATION_ID)
         rec.set_sinks(*open_sinks(self.output), default_blueprint=default_blueprint(self.mission))
         rec.send_recording_name(self.mission.name)
         self._rec = rec

@@ -1,6 +1,6 @@
 """Where a recording goes: an .rrd file, a running viewer over gRPC, a viewer started
 for the run. Checks a viewer URL, finds and starts the ``rerun`` program, and opens the
-sinks of a recording stream. Imports rerun-sdk only inside :func:`open_sinks`.
+sinks of a recording stream. Takes rerun-sdk from :mod:`sitl.viewer.sdk`.
 """
 
 from __future__ import annotations
@@ -14,11 +14,9 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 from urllib.parse import urlparse
 
-if TYPE_CHECKING:
-    from rerun.sinks import LogSinkLike
+from sitl.viewer.sdk import LogSinkLike, rr
 
 log = logging.getLogger(__name__)
 
@@ -145,8 +143,6 @@ def open_sinks(output: RerunOutput) -> list[LogSinkLike]:
     """The rerun-sdk sinks for ``output``: the file, then each viewer that listens (a
     spawned one first). A viewer that cannot be started or reached is skipped with a
     warning; with no sink left, one that discards everything."""
-    import rerun as rr
-
     sinks: list[LogSinkLike] = []
     if output.rrd_path is not None:
         output.rrd_path.parent.mkdir(parents=True, exist_ok=True)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from sitl.viewer.blueprint import TIMELINE
+from sitl.viewer.sdk import RrdReader
 
 
 @dataclass(frozen=True)
@@ -60,8 +61,6 @@ class Recording:
 
 def read_recording(path: Path) -> Recording:
     """Load the first recording of the .rrd at ``path``."""
-    from rerun.chunk import RrdReader
-
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="RRD file has no footer")  # stopped collectors write none
         reader = RrdReader(str(path))

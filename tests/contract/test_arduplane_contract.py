@@ -38,6 +38,8 @@ from arduplane_link import (
     unicycle,
 )
 
+from aircraft.jsbsim_aircraft import JSBSimAircraft
+
 pytestmark = pytest.mark.sitl
 
 TICK_S = 0.05  # the harness's default 20 Hz lockstep
@@ -337,8 +339,6 @@ def test_a_c172p_holds_the_forced_bank_and_lets_it_go_after_the_timeout(tmp_path
     # computer would: its bank hold flies it to 0.05 deg (docs/aircraft.md, "Bank hold":
     # held banks, last 2 s of 20 s, c172p at 35-60 m/s), and 3 s after the last one
     # (GUIDED_TIMEOUT) GUIDED navigation takes the bank back.
-    from aircraft.jsbsim_aircraft import JSBSimAircraft
-
     schedule = {1.0 + k: [attitude(TWENTY_DEG)] for k in range(20)}
     schedule[0.5] = [do_set_mode(GUIDED)]
     flight = fly([JSBSimAircraft("c172p", airspeed_mps=45.0, altitude_m=300.0)], tmp_path, 30.0, at(schedule))

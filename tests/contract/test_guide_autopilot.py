@@ -21,6 +21,7 @@ from arduplane_fake import (
 )
 
 from guidance.guide.autopilot import HandshakeError, Timing
+from sitl.cli import main
 from sitl.mission import load_mission
 
 
@@ -100,8 +101,6 @@ def test_missing_parameters_stop_before_the_mode_is_touched(tmp_path):
 
 
 def test_an_aircraft_that_refuses_guided_ends_the_run_with_a_message_naming_it(tmp_path, capsys):
-    from sitl.cli import main
-
     mission_path = tmp_path / "paper.toml"
     text = (ROOT / "missions" / "paper_example.toml").read_text().replace("duration_s = 400.0", "duration_s = 30.0", 1)
     mission_path.write_text(text)

@@ -20,8 +20,10 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
+from aircraft.vehicle import VehicleCommand
 from guidance.guide.client import GuidanceClient
 from sitl.mission import load_mission
+from sitl.runs.fleet import build_vehicles
 
 from helpers import REPO_ROOT
 
@@ -258,8 +260,6 @@ class _Flown:
         self.altitude_m = vehicle.state.altitude_m
 
     def advance(self, dt_s: float) -> None:
-        from aircraft.vehicle import VehicleCommand
-
         turn = G * math.tan(self.bank_rad) / self.airspeed_mps if self.mode == GUIDED else 0.0
         self.vehicle.command(VehicleCommand(self.airspeed_mps, turn, self.altitude_m))
         self.vehicle.advance(dt_s)
@@ -270,8 +270,6 @@ class VehicleArduPlane(FakeArduPlane):
     system's last state."""
 
     def __init__(self, mission, **kwargs) -> None:
-        from sitl.runs.fleet import build_vehicles
-
         super().__init__(mission, **kwargs)
         self.vehicles = build_vehicles(mission)
         self.aircraft = {mission.system_id(v.name): _Flown(vehicle)

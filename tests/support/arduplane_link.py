@@ -26,6 +26,7 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 from aircraft.unicycle import Unicycle
 from contract.envelope import envelope_for
 from sitl.bridge.config import BridgeConfig
+from sitl.bridge.loop import Bridge
 from sitl.records.truth import Truth, load_truth
 
 GCS_SYSTEM = 255
@@ -131,8 +132,6 @@ def fly(
 ) -> Flight:
     """Fly ``vehicles`` on a lockstep bridge in a thread while this ground station runs
     ``script`` (tick time in s -> actions); returns the flight once the bridge is done."""
-    from sitl.bridge.loop import Bridge
-
     settings = {"guidance_hz": 20.0, "telemetry_hz": 20.0, "startup_timeout_s": 20.0,
                 "lockstep_timeout_s": 20.0, **config}
     bridge = Bridge(vehicles, BridgeConfig(duration_s=duration_s, bind_port=0, out_dir=tmp_path, **settings))

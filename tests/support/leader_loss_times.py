@@ -26,7 +26,7 @@ from ground_station import fly_with_ground_station
 
 from contract.wire.arduplane import Mode
 from sitl.mission import load_mission
-from sitl.runs.tracks import effective_distances, load_guidance_record, member_tracks
+from sitl.records.tracks import effective_distances, load_guidance_record, member_tracks
 
 from helpers import REPO_ROOT
 

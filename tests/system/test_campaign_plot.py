@@ -7,6 +7,7 @@ table that cannot be plotted refused with the file and what was expected."""
 import json
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -14,7 +15,7 @@ from sitl.campaign.runner import CAMPAIGN_RECORD, FIGURES, columns, write_tables
 from sitl.campaign.spec import load_campaign
 from sitl.cli import main
 from sitl.plots.campaign import OUTCOMES, campaign_figures, plot_campaign, read_results
-from sitl.plots.run import PlotError
+from sitl.plots.figures import PlotError
 
 from helpers import REPO_ROOT
 
@@ -82,8 +83,6 @@ def figures(campaign):
 @pytest.fixture(autouse=True)
 def _close_figures():
     yield
-    import matplotlib.pyplot as plt
-
     plt.close("all")  # the figures' artists stay readable after closing
 
 

@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from guidance.mission.load import MissionError
-from sitl.campaign import runner
+from sitl.campaign import ray_cluster, runner
 from sitl.campaign.runner import ROW_NAME, figures, fly_variant, run_campaign, run_folder
 from sitl.campaign.spec import load_campaign
 from sitl.cli import main
@@ -166,7 +166,7 @@ def test_a_bad_campaign_file_is_told_with_its_key(tmp_path, capsys):
 
 
 def test_without_ray_the_command_says_how_to_install_it(tmp_path, capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, "ray", None)  # import ray now raises ImportError
+    monkeypatch.setattr(ray_cluster, "ray_module", None)  # as when `import ray` failed
     path = write_campaign(tmp_path)
     assert main(["campaign", str(path), "--out", str(tmp_path / "out")]) == 2
     assert capsys.readouterr().err.strip() == "formation campaign needs Ray: pip install 'formation[campaign]'"
@@ -266,7 +266,7 @@ def is_loopback(local):
 @pytest.mark.sitl
 def test_ray_started_here_listens_on_the_loopback_address_only():
     before = listening_addresses()
-    ray = runner._import_ray(local=True)
+    ray = ray_cluster.ray_for(local=True)
     assert runner._start_ray(ray, None, 1)
     try:
         opened = listening_addresses() - before
@@ -369,7 +369,7 @@ def test_each_task_reserves_the_cpus_the_campaign_names(tmp_path, monkeypatch):
             return runner._head(campaign, campaign.variants()[index]) | runner.failed_figures("not flown here")
 
     ray = RecordingRay()
-    monkeypatch.setattr(runner, "_import_ray", lambda local=False: ray)
+    monkeypatch.setattr(runner, "ray_for", lambda local=False: ray)
     result = run_campaign(campaign, tmp_path / "out")
     assert ray.asked == [{"num_cpus": 1.5}]
     assert [r["run"] for r in result.rows] == [0, 1]

@@ -9,6 +9,8 @@ import pytest
 
 from aircraft.unicycle import Unicycle
 from contract.wire.dialect import mavlink
+from guidance.command import guidance_client
+from guidance.guide.links import plan_connections
 from guidance.guide.recorder import UNSEEN_SOURCE, GuideRecorder
 from guidance.guide.telemetry import AircraftTelemetry, WindObservation, WindSource, WindUsed
 from guidance.law.se2 import wrap_angle
@@ -321,9 +323,6 @@ def test_gusts_without_a_fresh_wind_message_fly_as_auto():
 
 @pytest.mark.parametrize(("option", "expected"), [(None, WindSource.GUSTS), ("auto", WindSource.AUTO)])
 def test_the_mission_says_where_the_wind_comes_from_and_the_option_overrides_it(option, expected):
-    from guidance.guide.command import guidance_client
-    from guidance.guide.links import plan_connections
-
     mission = load_mission(REPO_ROOT / "missions" / "circle_turbulence_c172p.toml")
     assert mission.wind_source is WindSource.GUSTS
     plan = plan_connections(["udpout:127.0.0.1:9"], [v.name for v in mission.vehicles])  # nothing is sent

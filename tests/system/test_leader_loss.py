@@ -30,7 +30,7 @@ from guidance.mission.load import MissionError
 from sitl.mission import load_mission, parse_mission
 from sitl.records.truth import load_truth
 from sitl.runs.summary import summarize
-from sitl.runs.tracks import effective_distances, load_guidance_record, member_tracks, relative_positions
+from sitl.records.tracks import effective_distances, load_guidance_record, member_tracks, relative_positions
 
 from helpers import REPO_ROOT
 

@@ -3,6 +3,7 @@ is not a run gets a clear message and no traceback."""
 
 from pathlib import Path
 
+import matplotlib.image
 import numpy as np
 import pytest
 
@@ -27,8 +28,6 @@ def run_dir(tmp_path_factory):
 
 
 def test_plot_writes_every_figure_as_a_real_image(run_dir, tmp_path, capsys):
-    import matplotlib.image
-
     assert main(["plot", str(run_dir), "--out", str(tmp_path / "figs")]) == 0
     printed = capsys.readouterr().out.split()
     assert sorted(Path(p).name for p in printed) == sorted(FIGURES)

@@ -11,7 +11,7 @@ from sitl.cli import main
 from sitl.mission import load_mission
 from sitl.records.truth import load_truth
 from sitl.runs.recovery import faults_from_events
-from sitl.runs.tracks import member_tracks, target_distances
+from sitl.records.tracks import member_tracks, target_distances
 
 from helpers import UNICYCLE_PAIR
 

@@ -5,6 +5,7 @@ truth, formations converge, and summary.json agrees with the tlogs."""
 import dataclasses
 import json
 import math
+import socket
 import threading
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
+from contract.wire.dialect import encoder, mavlink
 from guidance.dialects.arduplane import roll_quaternion
 from guidance.guide.client import GuidanceClient
 from sitl.arduplane.attitude import euler_from_quaternion
@@ -245,10 +247,6 @@ def fly_in_threads(mission, out: Path, hostile=None):
 
 
 def test_hostile_sender_changes_nothing_but_counters(tmp_path):
-    import socket
-
-    from contract.wire.dialect import encoder, mavlink
-
     mission = load_mission(MISSIONS / "paper_example.toml")
     mission = dataclasses.replace(mission, duration_s=60.0)
     rng = np.random.default_rng(2024)

@@ -19,6 +19,7 @@ from dataclasses import replace
 import pytest
 
 from aircraft.autopilot_tuning import isa_density_ratio, tuning_for
+from aircraft.jsbsim_aircraft import JSBSimAircraft
 from aircraft.unicycle import DEFAULT_GLIDE_RATIO, Unicycle
 from aircraft.vehicle import VehicleCommand, VehicleState
 from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
@@ -48,8 +49,6 @@ def stall_tas_mps(model: str, home_alt_m: float, state: VehicleState, margin: fl
 
 @pytest.fixture
 def c172p():
-    from aircraft.jsbsim_aircraft import JSBSimAircraft
-
     made = []
 
     def build(airspeed_mps: float, model: str = "c172p"):
@@ -137,8 +136,6 @@ def test_j3cub_glides_above_its_stall_and_restarts(c172p):
 
 @pytest.mark.jsbsim
 def test_a_closed_aircraft_refuses_an_engine_failure():
-    from aircraft.jsbsim_aircraft import JSBSimAircraft
-
     aircraft = JSBSimAircraft("e")
     aircraft.close()
     with pytest.raises(RuntimeError, match="closed"):

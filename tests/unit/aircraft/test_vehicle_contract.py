@@ -13,6 +13,7 @@ import math
 
 import pytest
 
+from aircraft.jsbsim_aircraft import JSBSimAircraft
 from aircraft.unicycle import Unicycle
 from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState, steps_for
 from contract.envelope import envelope_for
@@ -26,8 +27,6 @@ def make_unicycle(heading_rad: float = 0.0) -> Vehicle:
 
 
 def make_jsbsim(heading_rad: float = 0.0) -> Vehicle:
-    from aircraft.jsbsim_aircraft import JSBSimAircraft
-
     return JSBSimAircraft("j", "c172p", 0.0, 0.0, heading_rad, AIRSPEED_MPS, ALTITUDE_M)
 
 

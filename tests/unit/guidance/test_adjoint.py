@@ -8,6 +8,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
+from aircraft.unicycle import Unicycle
 from guidance.law.adjoint import (
     Offset,
     SingularTaskError,
@@ -18,12 +19,14 @@ from guidance.law.adjoint import (
     is_singular,
     theta_bar,
 )
+from guidance.law.controller import FormationSpec
 from guidance.law.formation import FormationType, Motion, airspeed_bounds, classify, follower_target, steady_velocities
 from guidance.law.profile import LeaderProfile, ProfileSample, Segment
 from guidance.law.saturation import Saturation, SaturationKind
 from guidance.law.se2 import Pose, relative, unicycle_displacement, wrap_angle
 from guidance.law.tracker import TrackerGains
 from guidance.law.tree import FormationTree, Member
+from sitl.inprocess.loop import simulate
 
 speeds = st.floats(0.05, 80.0)
 turn_rates = st.floats(-0.5, 0.5)
@@ -147,10 +150,6 @@ def test_bounds_of_a_root_child_are_the_adjoint_speed_plus_minus_k1():
 
 
 def test_commanded_airspeed_stays_inside_the_bounds_in_flight():
-    from aircraft.unicycle import Unicycle
-    from guidance.law.controller import FormationSpec
-    from sitl.inprocess.loop import simulate
-
     gains = TrackerGains(5.0, 0.5, Saturation(SaturationKind.RADIAL, 100.0))
     tree = star(Offset(-60.0, 80.0), Offset(-120.0, -80.0))
     spec = FormationSpec(tree, S_TURNS, gains)

@@ -16,6 +16,7 @@ from guidance.guide.links import (
     parse_link,
     plan_connections,
 )
+from sitl.cli import main
 
 from helpers import REPO_ROOT
 
@@ -161,8 +162,6 @@ def test_tcp_goes_through_pymavlink():
 
 
 def test_the_command_line_refuses_a_bad_connect_before_flying(capsys):
-    from sitl.cli import main
-
     with pytest.raises(SystemExit) as exit_info:
         main(["guide", PAPER, "--connect", "udp:127.0.0.1"])
     assert exit_info.value.code == 2

@@ -18,6 +18,7 @@ from guidance.law.tracker import TrackerGains
 from guidance.mission.load import MissionError
 from guidance.mission.schema import Rates, SitlSettings
 from guidance.motion.wind import WindSource
+from sitl.cli import main
 from sitl.mission import load_mission, parse_mission
 
 from helpers import REPO_ROOT
@@ -288,9 +289,6 @@ def test_a_negative_unicycle_floor_is_reported_not_raised():
 def test_validate_prints_each_vehicles_mavlink_system_id(capsys):
     # the guidance finds aircraft by system id (flown leader first, then file order), so a
     # user setting up real autopilots reads them off `formation validate`
-    from sitl.cli import main
-    from sitl.mission import load_mission
-
     path = ROOT / "missions" / "strict_tree_c172p.toml"
     assert main(["validate", str(path)]) == 0
     lines = [line for line in capsys.readouterr().out.splitlines() if "commanded airspeed" in line]

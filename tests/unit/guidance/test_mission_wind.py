@@ -16,6 +16,7 @@ from guidance.law.formation import airspeed_bounds
 from guidance.mission.load import MissionError
 from guidance.mission.schema import Mission, MissionGust, WindSpec
 from guidance.mission.tables import MAX_SEED, LeaderTable
+from sitl.cli import main
 from sitl.mission import load_mission, parse_mission
 
 from helpers import REPO_ROOT
@@ -394,8 +395,6 @@ def test_the_shipped_weather_missions_say_their_air():
 
 
 def test_validate_prints_the_wind_and_the_leaders_frame(tmp_path, capsys):
-    from sitl.cli import main
-
     path = tmp_path / "w.toml"
     path.write_text(
         '[mission]\nduration_s = 100.0\n'
@@ -416,8 +415,6 @@ def test_validate_prints_the_wind_and_the_leaders_frame(tmp_path, capsys):
 
 
 def test_validate_says_calm_for_a_calm_mission(capsys):
-    from sitl.cli import main
-
     assert main(["validate", str(ROOT / "missions" / "circle_c172p.toml")]) == 0
     assert capsys.readouterr().out.splitlines()[1] == "  wind calm, turbulence none, 0 gusts"
 

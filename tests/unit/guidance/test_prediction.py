@@ -9,7 +9,7 @@ import pytest
 from guidance.law.formation import Motion
 from guidance.law.se2 import wrap_angle
 from guidance.motion.prediction import predict_motion
-from guidance.motion.rates import RateEstimator
+from guidance.law.rates import RateEstimator
 from guidance.motion.track import TrackRateEstimator
 
 V_MPS, W_RPS = 45.0, 0.12

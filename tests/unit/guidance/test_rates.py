@@ -11,7 +11,7 @@ from guidance.law.formation import Motion
 from guidance.law.profile import LeaderProfile
 from guidance.law.tracker import TrackerGains
 from guidance.law.tree import FormationTree, Member
-from guidance.motion.rates import RateEstimator
+from guidance.law.rates import RateEstimator
 
 
 def test_slope_of_a_line_is_exact_and_noise_is_averaged():

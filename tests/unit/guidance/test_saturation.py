@@ -3,6 +3,7 @@ derivatives checked against central finite differences."""
 
 import math
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -80,7 +81,5 @@ def test_radial_jacobian_is_identity_over_scale_near_zero(scale, zx, zy):
 
 
 def test_scale_must_be_positive():
-    import pytest
-
     with pytest.raises(ValueError, match="scale"):
         Saturation(SaturationKind.RADIAL, 0.0)

@@ -2,6 +2,7 @@
 lockstep tick's sender."""
 
 import math
+import socket
 import threading
 import time
 
@@ -146,8 +147,6 @@ def test_stop_ends_a_run_early(tmp_path):
 
 @pytest.mark.sitl
 def test_an_output_nobody_listens_to_does_not_disturb_the_run():
-    import socket
-
     probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     probe.bind(("127.0.0.1", 0))
     closed_port = probe.getsockname()[1]

@@ -4,15 +4,18 @@ and fixed outputs that get telemetry without speaking first."""
 
 import math
 import socket
+import threading
 from collections import Counter
 
 import pytest
+from pymavlink import mavutil
 from scripted import CLIENT_COMPONENT_ID, CLIENT_SYSTEM_ID, command_long, fly_scripted
 
 from aircraft.unicycle import Unicycle
 from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
 from contract.wire.dialect import encoder, mavlink
 from sitl.bridge.config import BridgeConfig
+from sitl.bridge.loop import Bridge
 
 ATTITUDE_ID = mavlink.MAVLINK_MSG_ID_ATTITUDE
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
@@ -191,12 +194,6 @@ def test_outputs_get_telemetry_but_not_the_replies(ground_station):
 @pytest.mark.sitl
 def test_a_mavutil_ground_station_connects():
     """pymavlink's own link classes, as MAVProxy uses them: heartbeat, mode, parameters, position."""
-    import threading
-
-    from pymavlink import mavutil
-
-    from sitl.bridge.loop import Bridge
-
     vehicles = [Unicycle("one", airspeed_mps=40.0, altitude_m=300.0, envelope=envelope_for("c172p"),
                          physics_dt_s=1 / 120)]
     bridge = Bridge(vehicles, BridgeConfig(duration_s=600.0, clock="realtime", bind_port=0))

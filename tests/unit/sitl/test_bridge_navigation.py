@@ -8,14 +8,17 @@ import numpy as np
 import pytest
 from scripted import fly_scripted
 
+from aircraft.jsbsim_aircraft import JSBSimAircraft
 from aircraft.unicycle import Unicycle
 from contract.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
 from contract.wire.arduplane import Mode
+from guidance.mission.load import MissionError
 from sitl.arduplane.autopilot import stall_prevention_limit_rad
 from sitl.arduplane.navigation import loiter_radius_m, wrap_angle
 from sitl.arduplane.streams import resolve_rates_hz
 from sitl.arduplane.system import HostedSystem
 from sitl.bridge.config import BridgeConfig
+from sitl.mission import load_mission
 from sitl.records.truth import load_truth
 
 from helpers import REPO_ROOT
@@ -150,8 +153,6 @@ def test_a_run_starts_in_the_modes_it_is_given(tmp_path):
 @pytest.mark.jsbsim
 @pytest.mark.parametrize("wind", [(0.0, 0.0), (5.0, -3.0)])
 def test_a_c172p_loiters_steadily(wind):
-    from aircraft.jsbsim_aircraft import JSBSimAircraft
-
     aircraft = JSBSimAircraft("c", "c172p", 0.0, 0.0, 0.0, 40.0, 300.0)
     aircraft.set_wind(*wind)
     try:
@@ -170,9 +171,6 @@ def test_a_c172p_loiters_steadily(wind):
 
 
 def test_a_mission_names_each_vehicles_start_mode(tmp_path):
-    from guidance.mission.load import MissionError
-    from sitl.mission import load_mission
-
     text = (REPO_ROOT / "missions" / "paper_example.toml").read_text()
     # v1 starts in CIRCLE, v2 in RTL; v0 says nothing: LOITER
     text = text.replace('name = "v1"\n', 'name = "v1"\nmode = "CIRCLE"\n')

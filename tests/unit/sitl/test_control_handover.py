@@ -17,6 +17,7 @@ from contract.wire.arduplane import Mode
 from contract.wire.dialect import encoder, mavlink
 from contract.wire.framing import pack
 from contract.wire.signing import Signer, key_from_passphrase, wall_stamp
+from sitl.arduplane.attitude import read_attitude_target
 from sitl.bridge.config import BridgeConfig
 from sitl.bridge.loop import Bridge
 from sitl.records.truth import load_truth
@@ -29,8 +30,6 @@ RTL_S = 0.5  # ... having switched it to RTL here
 
 def wire_roll(roll_rad):
     """The bank the bridge flies for roll_target(roll_rad): its float32 quaternion's roll."""
-    from sitl.arduplane.attitude import read_attitude_target
-
     [message] = encoder(254).parse_buffer(pack(encoder(255), roll_target(1, roll_rad)))
     return read_attitude_target(message).roll_rad
 

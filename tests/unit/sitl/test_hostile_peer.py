@@ -21,6 +21,7 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 from aircraft.unicycle import Unicycle
 from contract.envelope import envelope_for
 from sitl.bridge.config import BridgeConfig
+from sitl.bridge.loop import Bridge
 from sitl.records.truth import load_truth
 
 #: The message types each forged kind is sent as.
@@ -206,8 +207,6 @@ def run_bridge_under_attack(tmp_path, duration_s: float, per_tick: int, kinds=tu
     ``kinds`` at every tick from ``first_tick`` on, just before the ground station's
     (driven from the tick, not the wall clock). From its first tick the ground station
     holds control. Returns (the bridge's result, the peer's counts, the peer)."""
-    from sitl.bridge.loop import Bridge
-
     bridge = Bridge([unicycle("a", 0.0), unicycle("b", 100.0)],
                     BridgeConfig(duration_s=duration_s, bind_port=0, out_dir=tmp_path,
                                  startup_timeout_s=startup_timeout_s, lockstep_timeout_s=lockstep_timeout_s,

@@ -28,7 +28,7 @@ from sitl.mission import load_mission
 from sitl.records.truth import TruthRecorder, load_truth
 from sitl.runs.summary import WindSummary, summarize
 from sitl.runs.table import table
-from sitl.runs.tracks import (
+from sitl.records.tracks import (
     GuidanceRecord,
     Track,
     error_statistics,

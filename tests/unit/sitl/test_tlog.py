@@ -9,6 +9,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from pymavlink import mavutil
 from scripted import GUIDED, fly_scripted, roll_target, set_mode
 
 from aircraft.unicycle import Unicycle
@@ -87,8 +88,6 @@ def expected_types(system_id):
 
 
 def read_with_mavutil(path):
-    from pymavlink import mavutil
-
     log = mavutil.mavlink_connection(str(path))
     messages = []
     while (message := log.recv_match()) is not None:

@@ -1,6 +1,7 @@
 """``formation guide MISSION --connect [NAME=]URL``: the guidance process a real fleet runs,
 against ArduPlane SITL, real aircraft or ``formation sitl``. It needs neither JSBSim nor
-Rerun: nothing here imports the simulator."""
+Rerun: nothing here imports the simulator. The options it shares with the simulator's
+commands (the signing key, docs/security.md; the wind source, docs/mavlink.md) are here too."""
 
 from __future__ import annotations
 
@@ -10,17 +11,48 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from contract.wire.memory import GuidanceEnd
+from contract.wire.signing import KeyFileError, read_key_file
 from contract.wire.udp import write_port_file
 from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
 from guidance.guide.client import GuidanceClient
 from guidance.guide.links import ConnectPlan, LinkError, parse_link, plan_connections, split_named
-from guidance.guide.options import add_signing_flag, add_wind_source_flag, signing_key
 from guidance.mission.load import load_mission
 from guidance.mission.schema import Mission
 from guidance.motion.wind import WindSource
 
 #: The exit code of a guidance that lost contact with its aircraft.
 LOST_CONTACT_EXIT_CODE = 3
+
+
+def add_signing_flag(parser: argparse.ArgumentParser, default: str = "the mission's [sitl] signing_key_file") -> None:
+    """``--signing-key FILE`` on ``parser``; ``default`` says what is used without it."""
+    parser.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file: a one-line "
+                        f"passphrase, as MAVProxy's `signing key` takes it (default: {default}; docs/security.md)")
+
+
+def signing_key(args: argparse.Namespace, mission: Mission, command: str) -> bytes | None:
+    """The key ``--signing-key`` or the mission's ``[sitl] signing_key_file`` (relative to
+    the mission file) names, None for neither; SystemExit(2) with the file named if bad."""
+    if args.signing_key:
+        path, named = Path(args.signing_key), "--signing-key"
+    elif mission.sitl.signing_key_file:
+        path, named = Path(mission.path).parent / mission.sitl.signing_key_file, "[sitl] signing_key_file"
+    else:
+        return None
+    try:
+        return read_key_file(path)
+    except KeyFileError as err:
+        print(f"formation {command}: {named}: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def add_wind_source_flag(parser: argparse.ArgumentParser) -> None:
+    """``--wind-source`` on ``parser``: one of :class:`~guidance.motion.wind.WindSource`."""
+    parser.add_argument("--wind-source", choices=[s.value for s in WindSource], default=None,
+                        help="each aircraft's wind: its WIND message while fresh, else an estimate from airspeed, "
+                        "yaw and ground velocity (auto); only one of them; none (calm: the heading is the course "
+                        "over ground); or gusts (auto, the gusts WIND lags filled in from the nose, for "
+                        "turbulence). Default: the mission's [guidance] wind_source, else auto")
 
 
 def _connect_url(text: str) -> str:
