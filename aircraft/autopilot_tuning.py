@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from contract.atmosphere import Turbulence
+from contract import Turbulence
 
 
 @dataclass(frozen=True)

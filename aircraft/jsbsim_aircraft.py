@@ -44,10 +44,8 @@ from aircraft.vehicle import (
     clamp_request,
     steps_for,
 )
-from contract.atmosphere import Gust, Turbulence
-from contract.envelope import Envelope, coordinated_turn_rate_rps, envelope_for
-from contract.geodesy import DEFAULT_HOME, LocalFrame
-from guidance.law.se2 import wrap_angle
+from contract import DEFAULT_HOME, Envelope, Gust, LocalFrame, Turbulence, coordinated_turn_rate_rps, envelope_for
+from guidance.law import wrap_angle
 
 if TYPE_CHECKING:
     from jsbsim import FGFDMExec, FGPropertyNode

@@ -36,8 +36,7 @@ import jsbsim  # after the variable above is set
 
 from aircraft.autopilot_tuning import AutopilotTuning
 from aircraft.autopilot_tuning import turbulence_margin_eas_mps as tuning_margin
-from contract.atmosphere import Gust, Turbulence
-from contract.envelope import Envelope
+from contract import Envelope, Gust, Turbulence
 
 FT_M = 0.3048  # metres per foot
 MAX_AUTOPILOT_BANK_RAD = math.radians(60.0)  # whatever the envelope allows (load factor 2)

@@ -22,9 +22,8 @@ from aircraft.vehicle import (
     clamp_request,
     steps_for,
 )
-from contract.atmosphere import Gust, Turbulence
-from contract.envelope import UNBOUNDED_UNICYCLE, Envelope
-from guidance.law.se2 import unicycle_displacement, wrap_angle
+from contract import UNBOUNDED_UNICYCLE, Envelope, Gust, Turbulence
+from guidance.law import unicycle_displacement, wrap_angle
 
 #: Glide ratio (distance flown per height lost) of an engine-out unicycle: the Cessna
 #: 172's best glide, about 9:1 in its operating handbook (docs/aircraft.md, "Engine failure").

@@ -13,8 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from contract.atmosphere import Gust, Turbulence
-from contract.envelope import Envelope, FlownCommand
+from contract import Envelope, FlownCommand, Gust, Turbulence
 
 # Envelope and FlownCommand belong to the interface: a vehicle holds one and returns the other.
 __all__ = [

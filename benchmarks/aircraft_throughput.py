@@ -25,9 +25,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from aircraft.jsbsim_aircraft import JSBSimAircraft
-from aircraft.jsbsim_loader import FT_M, new_fdm, trim_quietly
-from aircraft.vehicle import VehicleCommand
+from aircraft import FT_M, JSBSimAircraft, VehicleCommand, new_fdm, trim_quietly
 
 PHYSICS_HZ = 120.0
 GUIDANCE_HZ = 20.0

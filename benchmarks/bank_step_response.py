@@ -24,8 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from aircraft.jsbsim_aircraft import JSBSimAircraft
-from aircraft.vehicle import VehicleCommand
+from aircraft import JSBSimAircraft, VehicleCommand
 
 ALTITUDE_M = 300.0
 SETTLE_S = 10.0

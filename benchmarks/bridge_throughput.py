@@ -25,11 +25,10 @@ from pathlib import Path
 
 from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.wire.dialect import mavlink
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
+from aircraft import Unicycle
+from contract import envelope_for
+from contract.wire import mavlink
+from sitl.bridge import Bridge, BridgeConfig
 
 N_VEHICLES = 3
 GUIDANCE_HZ = 20.0

@@ -34,9 +34,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from sitl.campaign.ray_cluster import ray_for
-from sitl.campaign.runner import run_campaign
-from sitl.campaign.spec import TRANSPORTS, Campaign, load_campaign
+from sitl.campaign import TRANSPORTS, Campaign, load_campaign, ray_for, run_campaign
 
 
 def ray_start_s() -> float:

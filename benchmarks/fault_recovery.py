@@ -25,9 +25,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from contract.faults import FaultKind
+from contract import FaultKind
 from sitl.mission import load_mission  # noqa: E402
-from sitl.runs.orchestrate import run_mission  # noqa: E402
+from sitl.runs import run_mission  # noqa: E402
 
 MISSION = ROOT / "missions" / "circle_c172p.toml"
 VEHICLES = ("lead", "left")

@@ -29,9 +29,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from guidance.mission.load import MissionError  # noqa: E402
+from guidance.mission import MissionError  # noqa: E402
 from sitl.mission import load_mission  # noqa: E402
-from sitl.runs.orchestrate import run_mission  # noqa: E402
+from sitl.runs import run_mission  # noqa: E402
 
 MISSIONS = [
     "circle_c172p", "strict_tree_c172p", "weak_star_c172p", "weak_tree_c172p", "parallel_c172p",

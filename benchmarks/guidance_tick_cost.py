@@ -25,13 +25,11 @@ from typing import Any
 if __name__ == "__main__" and not any(Path(p, "guidance").is_dir() for p in sys.path[1:] if p):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from guidance.law.controller import FormationController
-from guidance.dialects.arduplane import ArduPlane
-from guidance.guide.commands import AircraftOutput
-from guidance.dialects.seam import Limits
-from guidance.guide.telemetry import AircraftTelemetry
+from contract.wire import mavlink
+from guidance.dialects import ArduPlane, Limits
+from guidance.guide import AircraftOutput, AircraftTelemetry
+from guidance.law import FormationController
 from sitl.mission import load_mission
-from contract.wire.dialect import mavlink
 
 MISSION = Path(__file__).resolve().parent.parent / "missions" / "circle_c172p.toml"
 TICKS = 2000

@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 from formation_missions import fly, stall_margin_mps, worst_error  # noqa: E402  (this folder is on the path)
 
-from sitl.runs.orchestrate import RunError  # noqa: E402
+from sitl.runs import RunError  # noqa: E402
 
 MISSION = ROOT / "missions" / "circle_c172p.toml"
 

@@ -31,9 +31,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from aircraft.jsbsim_loader import FT_M, new_fdm, trim_quietly  # noqa: E402
+from aircraft import FT_M, new_fdm, trim_quietly  # noqa: E402
 from sitl.mission import load_mission  # noqa: E402
-from sitl.runs.orchestrate import run_mission  # noqa: E402
+from sitl.runs import run_mission  # noqa: E402
 
 MISSION = ROOT / "missions" / "circle_c172p.toml"
 

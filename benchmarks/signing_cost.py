@@ -23,13 +23,10 @@ from typing import Any
 
 from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.wire.dialect import encoder, mavlink
-from contract.wire.framing import pack
-from contract.wire.signing import Signer, Verifier, key_from_passphrase, wall_stamp
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
+from aircraft import Unicycle
+from contract import envelope_for
+from contract.wire import Signer, Verifier, encoder, key_from_passphrase, mavlink, pack, wall_stamp
+from sitl.bridge import Bridge, BridgeConfig
 
 KEY = key_from_passphrase("benchmark-passphrase")
 BATCH = 2000

@@ -10,10 +10,7 @@ import json
 import statistics
 import time
 
-from guidance.law.adjoint import Offset
-from guidance.law.formation import Motion, follower_command
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.tracker import Target, TrackerGains, track
+from guidance.law import Motion, Offset, Saturation, SaturationKind, Target, TrackerGains, follower_command, track
 from sitl.inprocess import paper_example
 
 

@@ -27,10 +27,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from guidance.mission.load import Mission  # noqa: E402
+from guidance.mission import Mission  # noqa: E402
 from sitl.mission import load_mission  # noqa: E402
-from sitl.runs.in_process import run_mission_in_process  # noqa: E402
-from sitl.runs.orchestrate import run_mission, write_fresh_key  # noqa: E402
+from sitl.runs import (  # noqa: E402
+    run_mission,
+    run_mission_in_process,  # noqa: E402
+    write_fresh_key,
+)
 
 MISSION = ROOT / "missions" / "circle_c172p.toml"
 

@@ -10,15 +10,19 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from contract.wire.memory import GuidanceEnd
-from contract.wire.signing import KeyFileError, read_key_file
-from contract.wire.udp import write_port_file
-from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
-from guidance.guide.client import GuidanceClient
-from guidance.guide.links import ConnectPlan, LinkError, parse_link, plan_connections, split_named
-from guidance.mission.load import load_mission
-from guidance.mission.schema import Mission
-from guidance.motion.wind import WindSource
+from contract.wire import GuidanceEnd, KeyFileError, read_key_file, write_port_file
+from guidance.guide import (
+    COULD_NOT_FLY_EXIT_CODE,
+    ConnectPlan,
+    GuidanceClient,
+    HandshakeError,
+    LinkError,
+    parse_link,
+    plan_connections,
+    split_named,
+)
+from guidance.mission import Mission, load_mission
+from guidance.motion import WindSource
 
 #: The exit code of a guidance that lost contact with its aircraft.
 LOST_CONTACT_EXIT_CODE = 3

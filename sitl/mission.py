@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from aircraft.autopilot_tuning import turbulence_floor_mps
-from guidance.mission.load import Mission
-from guidance.mission.load import load_mission as load_guided_mission
-from guidance.mission.load import parse_mission as parse_guided_mission
+from aircraft import turbulence_floor_mps
+from guidance.mission import Mission
+from guidance.mission import load_mission as load_guided_mission
+from guidance.mission import parse_mission as parse_guided_mission
 
 
 def load_mission(path: str | Path) -> Mission:

@@ -19,8 +19,8 @@ so a ground station given the passphrase verifies and signs as the bridge does.
 
 from __future__ import annotations
 
-import ipaddress
 import hashlib
+import ipaddress
 import struct
 import time
 from collections.abc import Callable

@@ -36,9 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from contract.wire.arduplane import ROLL_ONLY_TYPE_MASK, Mode
-from contract.wire.dialect import mavlink
-from contract.wire.framing import framer, pack
+from contract.wire import ROLL_ONLY_TYPE_MASK, Mode, framer, mavlink, pack
 from guidance.dialects.seam import Packet, ParameterQuery, Setpoint, Target
 
 #: The stream group each message the guidance reads belongs to, for REQUEST_DATA_STREAM.

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from contract.wire.dialect import mavlink
+from contract.wire import mavlink
 from guidance.dialects.arduplane import ArduPlane
 from guidance.dialects.seam import OutputDialect
 

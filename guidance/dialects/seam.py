@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from contract.wire.dialect import mavlink
+from contract.wire import mavlink
 
 
 @dataclass(frozen=True)

@@ -29,9 +29,8 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
-from contract.wire.dialect import AUTOPILOT_COMPONENT, mavlink
-from guidance.dialects.registry import UnsupportedAutopilotError, dialect_for
-from guidance.dialects.seam import Limits, OutputDialect, Packet, Target
+from contract.wire import AUTOPILOT_COMPONENT, mavlink
+from guidance.dialects import Limits, OutputDialect, Packet, Target, UnsupportedAutopilotError, dialect_for
 
 #: A HEARTBEAT out of the commanded mode within this long (s) of the answer that put the
 #: aircraft in it was sent before the change: over a late link it comes after the

@@ -29,11 +29,8 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from contract.clock import LOCKSTEP_SPIN_S, Clock
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
-from contract.wire.framing import framer
-from contract.wire.memory import GuidanceEnd
-from contract.wire.udp import batch_packets
+from contract import LOCKSTEP_SPIN_S, Clock
+from contract.wire import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, GuidanceEnd, batch_packets, framer, mavlink
 from guidance.guide.autopilot import AutopilotSession, HandshakeError, Phase, Timing
 from guidance.guide.commands import AircraftOutput, AirspeedRule
 from guidance.guide.flown import FlownAircraft, GuideClock
@@ -42,12 +39,9 @@ from guidance.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_l
 from guidance.guide.recorder import GuideRecorder, GuideResult, tally
 from guidance.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, AircraftTelemetry, WindSource
 from guidance.guide.watch import FormationWatch
-from guidance.law.controller import FormationController, GuidanceCommand, VirtualLeader
-from guidance.law.formation import Motion
-from guidance.law.root import RootHeadingHold
-from guidance.mission.load import UNICYCLE, Mission
-from guidance.motion.bank import coordinated_turn_rate_rps
-from guidance.motion.wind import mean_wind
+from guidance.law import FormationController, GuidanceCommand, Motion, RootHeadingHold, VirtualLeader
+from guidance.mission import UNICYCLE, Mission
+from guidance.motion import coordinated_turn_rate_rps, mean_wind
 
 __all__ = ["GUIDANCE_COMPONENT_ID", "GUIDANCE_SYSTEM_ID", "GuidanceClient", "GuideRecorder", "GuideResult"]
 

@@ -32,9 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from guidance.dialects.seam import Limits, OutputDialect, Setpoint
-from guidance.law.controller import GuidanceCommand
-from guidance.motion.bank import TurnEfficiency, bank_command
+from guidance.dialects import Limits, OutputDialect, Setpoint
+from guidance.law import GuidanceCommand
+from guidance.motion import TurnEfficiency, bank_command
 
 
 @dataclass(frozen=True)

@@ -26,10 +26,8 @@ from dataclasses import dataclass, field
 
 from guidance.guide.recorder import GuideResult
 from guidance.guide.telemetry import AircraftTelemetry
-from guidance.law.controller import FormationController
-from guidance.law.formation import Motion
-from guidance.law.tree import Link
-from guidance.motion.prediction import predict_motion
+from guidance.law import FormationController, Link, Motion
+from guidance.motion import predict_motion
 
 #: A sample older than this, s, is not flown against. At 10-20 Hz telemetry that is 10-20
 #: samples lost in a row, or a latency twice the longest the link model is measured with;

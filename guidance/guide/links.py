@@ -33,11 +33,7 @@ from typing import Any, Protocol
 
 from pymavlink import mavutil
 
-from contract.wire.dialect import mavlink
-from contract.wire.framing import decode_or_parse
-from contract.wire.memory import GuidanceEnd
-from contract.wire.signing import Signer, Verifier
-from contract.wire.udp import batch_packets, wait_readable
+from contract.wire import GuidanceEnd, Signer, Verifier, batch_packets, decode_or_parse, mavlink, wait_readable
 
 _NETWORK_SCHEMES = ("udpout", "udpin", "udp", "tcp", "tcpin")
 _LISTENING = ("udpin", "udp", "tcpin")

@@ -10,15 +10,12 @@ from typing import Any
 
 import numpy as np
 
-from contract.clock import tick_count
+from contract import tick_count
 from guidance.guide.autopilot import AutopilotSession
 from guidance.guide.commands import AircraftOutput
 from guidance.guide.telemetry import WindObservation
-from guidance.law.controller import GuidanceCommand, VirtualLeader
-from guidance.law.formation import Motion
-from guidance.law.reparent import PROFILE
-from guidance.law.tree import Link
-from guidance.mission.load import Mission
+from guidance.law import PROFILE, GuidanceCommand, Link, Motion, VirtualLeader
+from guidance.mission import Mission
 
 _COLUMNS = (
     "commanded_airspeed_mps", "commanded_turn_rate_rps", "commanded_bank_rad", "sent_airspeed_mps",

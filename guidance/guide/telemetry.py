@@ -36,11 +36,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
 
-from contract.wire.dialect import mavlink
-from guidance.law.formation import Motion, measured_motion
-from guidance.law.se2 import cos_sin
-from guidance.motion.track import TrackRateEstimator
-from guidance.motion.wind import GustWind, WindEstimator, WindSource, air_track_rad, wind_from_message
+from contract.wire import mavlink
+from guidance.law import Motion, cos_sin, measured_motion
+from guidance.motion import GustWind, TrackRateEstimator, WindEstimator, WindSource, air_track_rad, wind_from_message
 
 ID_LOCAL = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
 ID_ATTITUDE = mavlink.MAVLINK_MSG_ID_ATTITUDE

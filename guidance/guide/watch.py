@@ -17,12 +17,9 @@ from typing import Any
 from guidance.guide.autopilot import AutopilotSession
 from guidance.guide.liveness import Liveness
 from guidance.guide.telemetry import AircraftTelemetry
-from guidance.law.controller import GuidanceCommand, LeaderFrame, VirtualLeader
-from guidance.law.formation import Motion
-from guidance.law.reparent import PROFILE, Event, Reparenter
-from guidance.law.tree import Link
-from guidance.mission.load import Mission
-from guidance.motion.wind import mean_wind
+from guidance.law import PROFILE, Event, GuidanceCommand, LeaderFrame, Link, Motion, Reparenter, VirtualLeader
+from guidance.mission import Mission
+from guidance.motion import mean_wind
 
 
 class FormationWatch:

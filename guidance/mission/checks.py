@@ -10,14 +10,23 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
-from contract.atmosphere import Turbulence
-from contract.envelope import known_aircraft, wingspan_m
-from guidance.law.adjoint import SingularTaskError, task_pose
-from guidance.law.controller import FormationSpec
-from guidance.law.formation import AirspeedBounds, Classification, airspeed_bounds, classify, steady_velocities
-from guidance.law.profile import LeaderProfile, ProfileSample
-from guidance.law.se2 import Pose, compose
-from guidance.law.tree import FormationTree, tree_problems
+from contract import Turbulence, known_aircraft, wingspan_m
+from guidance.law import (
+    AirspeedBounds,
+    Classification,
+    FormationSpec,
+    FormationTree,
+    LeaderProfile,
+    Pose,
+    ProfileSample,
+    SingularTaskError,
+    airspeed_bounds,
+    classify,
+    compose,
+    steady_velocities,
+    task_pose,
+    tree_problems,
+)
 from guidance.mission.reader import Reader
 from guidance.mission.schema import UNICYCLE, MissionGust, VehicleSpec, WindSpec
 from guidance.mission.vehicles import VehicleTables

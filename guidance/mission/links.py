@@ -13,8 +13,21 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from contract.faults import DEFAULT_FAULT_MODE, FAULT_MODES, Fault, FaultKind, fault_problems, parse_fault, parse_mute
-from contract.links import DEFAULT_LINK_SEED, Direction, LinkLayer, LinkModel, LinkSettings, parse_link_text
+from contract import (
+    DEFAULT_FAULT_MODE,
+    DEFAULT_LINK_SEED,
+    FAULT_MODES,
+    Direction,
+    Fault,
+    FaultKind,
+    LinkLayer,
+    LinkModel,
+    LinkSettings,
+    fault_problems,
+    parse_fault,
+    parse_link_text,
+    parse_mute,
+)
 from guidance.mission.reader import Reader, join, type_name
 from guidance.mission.schema import FAULT_KEYS, LINK_DIRECTION_KEYS, LINK_KEYS, LINK_VEHICLE_KEYS
 

@@ -12,10 +12,8 @@ import math
 import tomllib
 from pathlib import Path
 
-from contract.faults import Fault
-from contract.links import LinkModel
-from guidance.law.controller import FormationSpec, LeaderFrame
-from guidance.law.formation import Classification
+from contract import Fault, LinkModel
+from guidance.law import Classification, FormationSpec, LeaderFrame
 from guidance.mission.checks import (
     AirspeedFloor,
     WindCase,

@@ -44,17 +44,17 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from contract.atmosphere import Gust, Turbulence
-from contract.clock import Clock
-from contract.envelope import Envelope
-from contract.faults import Fault
-from contract.geodesy import DEFAULT_HOME, Home
-from contract.links import LinkModel
-from guidance.law.controller import FormationSpec, LeaderFrame
-from guidance.law.formation import AirspeedBounds, Classification, airspeed_bounds
-from guidance.law.se2 import Pose
-from guidance.law.tree import FormationTree
-from guidance.motion.wind import WindSource
+from contract import DEFAULT_HOME, Clock, Envelope, Fault, Gust, Home, LinkModel, Turbulence
+from guidance.law import (
+    AirspeedBounds,
+    Classification,
+    FormationSpec,
+    FormationTree,
+    LeaderFrame,
+    Pose,
+    airspeed_bounds,
+)
+from guidance.motion import WindSource
 
 UNICYCLE = "unicycle"
 #: The ArduPlane flight modes an aircraft may start in (the bridge flies these).

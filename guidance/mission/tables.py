@@ -11,15 +11,17 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from contract.atmosphere import Gust, Turbulence
-from contract.clock import Clock
-from contract.geodesy import DEFAULT_HOME, Home
-from guidance.law.controller import LeaderFrame
-from guidance.law.profile import LeaderProfile, Segment
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.se2 import Pose
-from guidance.law.tracker import TrackerGains
-from guidance.law.tree import FormationTree
+from contract import DEFAULT_HOME, Clock, Gust, Home, Turbulence
+from guidance.law import (
+    FormationTree,
+    LeaderFrame,
+    LeaderProfile,
+    Pose,
+    Saturation,
+    SaturationKind,
+    Segment,
+    TrackerGains,
+)
 from guidance.mission.reader import Reader, type_name
 from guidance.mission.schema import (
     GAIN_KEYS,
@@ -39,7 +41,7 @@ from guidance.mission.schema import (
     SitlSettings,
     WindSpec,
 )
-from guidance.motion.wind import WindSource
+from guidance.motion import WindSource
 
 #: Keys only a virtual leader takes: a flown root starts where its [[vehicles]] entry says,
 #: and flies in the air mass.

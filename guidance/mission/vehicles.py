@@ -6,9 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from contract.envelope import UNBOUNDED_UNICYCLE, Envelope, envelope_for, known_aircraft
-from guidance.law.adjoint import Offset
-from guidance.law.tree import Member
+from contract import UNBOUNDED_UNICYCLE, Envelope, envelope_for, known_aircraft
+from guidance.law import Member, Offset
 from guidance.mission.reader import Reader, type_name
 from guidance.mission.schema import DEFAULT_START_MODE, START_MODES, UNICYCLE, VEHICLE_KEYS, VehicleSpec
 from guidance.mission.tables import LeaderTable

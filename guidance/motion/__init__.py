@@ -1,1 +1,45 @@
-"""TODO"""
+"""What the law needs of a real aircraft's motion: its wind and air-relative track
+(the unicycle's heading), its turn rate from the measured track, its motion predicted
+forward to when a command acts, and the bank angle that flies a turn rate. Pure; imports
+only :mod:`guidance.law`.
+"""
+
+from guidance.motion.bank import (
+    GRAVITY_MPS2,
+    TurnEfficiency,
+    bank_command,
+    coordinated_bank_rad,
+    coordinated_turn_rate_rps,
+)
+from guidance.motion.prediction import predict_motion
+from guidance.motion.track import TrackRateEstimator
+from guidance.motion.wind import (
+    ARDUPILOT_WIND_JUMP_MPS,
+    ARDUPILOT_WIND_TIME_CONSTANT_S,
+    GUST_BIAS_TIME_CONSTANT_S,
+    GustWind,
+    WindEstimator,
+    WindSource,
+    air_track_rad,
+    mean_wind,
+    wind_from_message,
+)
+
+__all__ = [
+    "ARDUPILOT_WIND_JUMP_MPS",
+    "ARDUPILOT_WIND_TIME_CONSTANT_S",
+    "GRAVITY_MPS2",
+    "GUST_BIAS_TIME_CONSTANT_S",
+    "GustWind",
+    "TrackRateEstimator",
+    "TurnEfficiency",
+    "WindEstimator",
+    "WindSource",
+    "air_track_rad",
+    "bank_command",
+    "coordinated_bank_rad",
+    "coordinated_turn_rate_rps",
+    "mean_wind",
+    "predict_motion",
+    "wind_from_message",
+]

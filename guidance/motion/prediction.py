@@ -23,8 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from guidance.law.formation import Motion
-from guidance.law.se2 import unicycle_displacement, wrap_angle
+from guidance.law import Motion, unicycle_displacement, wrap_angle
 
 #: Gauss-Legendre nodes on [-1, 1] and their weights; 8 integrate the arc with rates to
 #: rounding for any horizon under a turn.

@@ -19,8 +19,7 @@ from __future__ import annotations
 
 import math
 
-from guidance.law.rates import RateEstimator
-from guidance.law.se2 import wrap_angle
+from guidance.law import RateEstimator, wrap_angle
 
 
 class TrackRateEstimator:

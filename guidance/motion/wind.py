@@ -15,7 +15,7 @@ import math
 from collections.abc import Iterable
 from enum import StrEnum
 
-from guidance.law.se2 import cos_sin
+from guidance.law import cos_sin
 
 #: ArduPilot's straight-flight wind filter, ``_wind = 0.92 _wind + 0.08 wind`` once per GPS
 #: velocity (``AP_AHRS_DCM::estimate_wind``), at ArduPilot's default 5 Hz GPS: a time

@@ -23,7 +23,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from contract.wire.dialect import mavlink
+from contract.wire import mavlink
 
 _ROLL_BITS = 0b10000001
 _PITCH_BITS = 0b10000010

@@ -32,9 +32,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from aircraft.vehicle import VehicleCommand, VehicleState
-from contract.envelope import GRAVITY_MPS2
-from contract.wire.arduplane import Mode
+from aircraft import VehicleCommand, VehicleState
+from contract import GRAVITY_MPS2
+from contract.wire import Mode
 from sitl.arduplane.attitude import AttitudeTarget
 from sitl.arduplane.navigation import (
     LOITER_RADIUS_DEFAULT_M,
@@ -46,7 +46,7 @@ from sitl.arduplane.navigation import (
     loiter_radius_m,
 )
 from sitl.arduplane.parameters import Parameters
-from sitl.records.outcome import Ignored
+from sitl.records import Ignored
 
 #: ArduPlane's "as fast as possible" for a GUIDED_CHANGE_SPEED or _ALTITUDE rate of 0.
 AS_FAST_AS_POSSIBLE = 1000.0

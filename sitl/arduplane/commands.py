@@ -45,13 +45,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from contract.geodesy import geodetic_to_ned
-from contract.wire.arduplane import Mode, refusal
-from contract.wire.dialect import mavlink
+from contract import geodetic_to_ned
+from contract.wire import Mode, mavlink, refusal
 from sitl.arduplane.autopilot import AS_FAST_AS_POSSIBLE, HeadingTarget
 from sitl.arduplane.streams import STREAM_NAMES
 from sitl.arduplane.targets import altitude_above_home_m
-from sitl.records.outcome import Ignored
+from sitl.records import Ignored
 
 if TYPE_CHECKING:
     from sitl.arduplane.system import HostedSystem

@@ -10,7 +10,7 @@ systems a message is for (:func:`contract.wire.dialect.addressed`).
 
 from __future__ import annotations
 
-from contract.wire.dialect import mavlink
+from contract.wire import mavlink
 from sitl.arduplane.parameters import Parameters
 
 

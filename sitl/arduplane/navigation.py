@@ -26,8 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from aircraft.vehicle import VehicleState
-from contract.envelope import GRAVITY_MPS2
+from aircraft import VehicleState
+from contract import GRAVITY_MPS2
 
 #: NAVL1_PERIOD's default, s: the course loop's time constant is this over 2 pi.
 L1_PERIOD_S = 17.0

@@ -36,8 +36,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from contract.envelope import Envelope
-from contract.wire.dialect import mavlink
+from contract import Envelope
+from contract.wire import mavlink
 
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
 INT8 = mavlink.MAV_PARAM_TYPE_INT8

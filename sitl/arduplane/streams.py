@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from contract.wire.dialect import mavlink
+from contract.wire import mavlink
 
 _EXT_STAT = mavlink.MAV_DATA_STREAM_EXTENDED_STATUS
 _POSITION = mavlink.MAV_DATA_STREAM_POSITION

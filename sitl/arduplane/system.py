@@ -5,15 +5,14 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState
-from contract.geodesy import Home
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import encoder, mavlink, system_id_of
+from aircraft import FlownCommand, Vehicle, VehicleCommand, VehicleState
+from contract import Home
+from contract.wire import Mode, encoder, mavlink, system_id_of
 from sitl.arduplane.autopilot import Autopilot
 from sitl.arduplane.parameters import Parameters, arduplane_parameters
 from sitl.arduplane.streams import TelemetrySchedule
 from sitl.arduplane.telemetry import TelemetryEncoder, body_rates
-from sitl.records.tlog import TlogWriter, tlog_timestamp_us
+from sitl.records import TlogWriter, tlog_timestamp_us
 
 
 class HostSettings(Protocol):

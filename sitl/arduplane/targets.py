@@ -20,9 +20,8 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import mavlink
-from sitl.records.outcome import Ignored
+from contract.wire import Mode, mavlink
+from sitl.records import Ignored
 
 if TYPE_CHECKING:
     from sitl.arduplane.autopilot import Autopilot

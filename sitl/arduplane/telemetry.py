@@ -39,11 +39,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from aircraft.vehicle import VehicleState
-from contract.geodesy import degrees_e7, ned_to_geodetic
-from contract.wire.arduplane import FLOWN_BASE_MODE
-from contract.wire.dialect import mavlink
-from contract.wire.framing import framer, pack
+from aircraft import VehicleState
+from contract import degrees_e7, ned_to_geodetic
+from contract.wire import FLOWN_BASE_MODE, framer, mavlink, pack
 from sitl.arduplane.autopilot import Autopilot
 
 SENSORS = (

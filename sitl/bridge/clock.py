@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from enum import IntEnum, StrEnum
 from typing import Protocol
 
-from contract.clock import LOCKSTEP_SPIN_S, Clock
+from contract import LOCKSTEP_SPIN_S, Clock
 
 #: Longest single wait on the socket, wall seconds, so stop() is noticed promptly.
 POLL_S = 0.1

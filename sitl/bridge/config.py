@@ -7,14 +7,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from aircraft.vehicle import Vehicle
-from contract.clock import Clock, tick_count
-from contract.faults import Fault
-from contract.geodesy import DEFAULT_HOME, Home
-from contract.links import LinkModel
-from contract.wire.arduplane import mode_named
-from sitl.arduplane.streams import resolve_rates_hz
-from sitl.records.records import check_record_names
+from aircraft import Vehicle
+from contract import DEFAULT_HOME, Clock, Fault, Home, LinkModel, tick_count
+from contract.wire import mode_named
+from sitl.arduplane import resolve_rates_hz
+from sitl.records import check_record_names
 
 _POSITIVE = (
     "duration_s", "guidance_hz", "telemetry_hz", "speedup",

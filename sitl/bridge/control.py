@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from contract.wire.udp import Address
+from contract.wire import Address
 
 
 class ControlOwnership:

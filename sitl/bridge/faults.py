@@ -7,15 +7,11 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Protocol, cast
 
-from contract.faults import Fault, FaultKind
-from contract.links import Direction
-from contract.wire.arduplane import mode_name, mode_named
-from contract.wire.dialect import mavlink
-from sitl.arduplane.commands import change_mode
-from sitl.arduplane.system import HostedSystem
-from sitl.arduplane.telemetry import heartbeat_fields
+from contract import Direction, Fault, FaultKind
+from contract.wire import mavlink, mode_name, mode_named
+from sitl.arduplane import HostedSystem, change_mode, heartbeat_fields
 from sitl.bridge.reports import Reporter
-from sitl.records.outcome import BridgeCounters
+from sitl.records import BridgeCounters
 
 #: Which radio directions each link fault blocks.
 BLOCKS = {

@@ -20,19 +20,22 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from contract.wire.arduplane import Mode, mode_name
-from contract.wire.dialect import addressed, mavlink
-from contract.wire.signing import unsigned
-from contract.wire.udp import Address
-from sitl.arduplane import commands
-from sitl.arduplane.attitude import read_attitude_target
-from sitl.arduplane.housekeeping import PARAMETER_TYPES, QUIET_TYPES, mission_count, parameter_replies
-from sitl.arduplane.system import HostedSystem
-from sitl.arduplane.targets import global_target, local_target
-from sitl.arduplane.telemetry import heartbeat_fields
+from contract.wire import Address, Mode, addressed, mavlink, mode_name, unsigned
+from sitl.arduplane import (
+    PARAMETER_TYPES,
+    QUIET_TYPES,
+    HostedSystem,
+    commands,
+    global_target,
+    heartbeat_fields,
+    local_target,
+    mission_count,
+    parameter_replies,
+    read_attitude_target,
+)
 from sitl.bridge.control import ControlOwnership
 from sitl.bridge.reports import Reporter
-from sitl.records.outcome import BridgeCounters, Ignored
+from sitl.records import BridgeCounters, Ignored
 
 
 @dataclass

@@ -7,10 +7,9 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
-from contract.wire.dialect import encoder, mavlink
-from contract.wire.udp import Address, Peer
+from contract.wire import Address, Peer, encoder, mavlink
 from sitl.bridge.clock import Heard
-from sitl.records.outcome import BridgeCounters, Ignored
+from sitl.records import BridgeCounters, Ignored
 
 _PARSER_SYSTEM_ID = 255
 

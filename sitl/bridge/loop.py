@@ -43,16 +43,24 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 
-from aircraft.vehicle import Vehicle, VehicleCommand
-from contract.envelope import coordinated_turn_rate_rps
-from contract.wire.arduplane import Mode, mode_named
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, encoder, mavlink
-from contract.wire.framing import decode_datagram, framer, pack
-from contract.wire.udp import Address, Peer, UdpLink, batch_packets
-from sitl.arduplane.failsafe import Change, FailsafeMonitor
-from sitl.arduplane.streams import resolve_rates_hz
-from sitl.arduplane.system import HostedSystem, clamp_text
-from sitl.arduplane.telemetry import statustext
+from aircraft import Vehicle, VehicleCommand
+from contract import coordinated_turn_rate_rps
+from contract.wire import (
+    LOCKSTEP_COMPONENT_ID,
+    LOCKSTEP_SYSTEM_ID,
+    Address,
+    Mode,
+    Peer,
+    UdpLink,
+    batch_packets,
+    decode_datagram,
+    encoder,
+    framer,
+    mavlink,
+    mode_named,
+    pack,
+)
+from sitl.arduplane import Change, FailsafeMonitor, HostedSystem, clamp_text, resolve_rates_hz, statustext
 from sitl.bridge.clock import Heard, Wait, tick_clock
 from sitl.bridge.config import BridgeConfig, check_fleet
 from sitl.bridge.control import ControlOwnership
@@ -62,10 +70,8 @@ from sitl.bridge.inbox import DatagramLink, Inbox, new_parser, parse_robustly
 from sitl.bridge.observers import Observers, TickObserver
 from sitl.bridge.reports import Reporter
 from sitl.bridge.sealing import Sealing
-from sitl.radio.radio import Radio
-from sitl.records.outcome import BridgeCounters, BridgeResult
-from sitl.records.records import RunRecords
-from sitl.records.tlog import tlog_timestamp_us
+from sitl.radio import Radio
+from sitl.records import BridgeCounters, BridgeResult, RunRecords, tlog_timestamp_us
 
 _TIMESYNC = framer("TIMESYNC")
 

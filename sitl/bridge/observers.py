@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol, TypeGuard, runtime_checkable
 
-from aircraft.vehicle import VehicleCommand, VehicleState
+from aircraft import VehicleCommand, VehicleState
 
 
 @runtime_checkable

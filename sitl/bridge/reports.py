@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import logging
 
-from contract.wire.dialect import mavlink
-from sitl.arduplane.system import HostedSystem
-from sitl.arduplane.telemetry import statustext as make_statustext
+from contract.wire import mavlink
+from sitl.arduplane import HostedSystem
+from sitl.arduplane import statustext as make_statustext
 from sitl.bridge.observers import Observers
-from sitl.records.outcome import BridgeEvent
+from sitl.records import BridgeEvent
 
 log = logging.getLogger(__name__)
 

@@ -12,11 +12,10 @@ the bridge). Nothing flown or recorded depends on them: the tlogs hold packets u
 
 from __future__ import annotations
 
-from contract.wire.signing import Signer, Verifier
-from contract.wire.udp import Address
+from contract.wire import Address, Signer, Verifier
 from sitl.bridge.inbound import TickTime
 from sitl.bridge.reports import Reporter
-from sitl.records.outcome import BridgeCounters
+from sitl.records import BridgeCounters
 
 
 class Sealing:

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable
 from typing import TextIO
 
-from sitl.runs.progress import bar
+from sitl.runs import bar
 
 #: Wall seconds between progress lines when stderr is not a terminal.
 LOG_INTERVAL_S = 30.0

@@ -28,14 +28,13 @@ from pathlib import Path
 from typing import Any
 
 import sitl
-from guidance.mission.load import MissionError
+from guidance.mission import MissionError
 from sitl.campaign import toml_out
 from sitl.campaign.parquet import write_parquet
 from sitl.campaign.ray_cluster import ray_for
 from sitl.campaign.spec import Campaign, Variant
 from sitl.mission import load_mission
-from sitl.runs.in_process import run_mission_in_process
-from sitl.runs.orchestrate import MISSION_COPY, RunError, run_mission
+from sitl.runs import MISSION_COPY, RunError, run_mission, run_mission_in_process
 
 RUNS_DIR = "runs"
 ROW_NAME = "row.json"

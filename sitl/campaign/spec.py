@@ -23,8 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from guidance.mission.load import Mission, MissionError
-from guidance.mission.reader import Reader, type_name
+from guidance.mission import Mission, MissionError, Reader, type_name
 from sitl.mission import parse_mission
 
 CAMPAIGN_KEYS = {"name", "mission", "seed", "samples", "transport", "keep_rrd", "cpus_per_run"}

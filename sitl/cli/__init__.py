@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from guidance.mission.schema import MissionError
+from guidance.mission import MissionError
 
 __all__ = ["COMMANDS", "main"]
 

@@ -7,15 +7,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from contract.clock import Clock
-from contract.wire.signing import check_exposure
-from contract.wire.udp import write_port_file
+from contract import Clock
+from contract.wire import check_exposure, write_port_file
 from guidance.command import add_signing_flag, signing_key
-from sitl.bridge.loop import Bridge
+from sitl.bridge import Bridge
 from sitl.cli.options import add_link_flags, add_rerun_flags, command_line_link, endpoint, rerun_output
 from sitl.mission import load_mission
-from sitl.runs.assembly import bridge_config, bridge_observers
-from sitl.runs.fleet import build_vehicles
+from sitl.runs import bridge_config, bridge_observers, build_vehicles
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

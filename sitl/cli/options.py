@@ -7,11 +7,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from contract.faults import Fault
-from contract.links import LinkModel
-from guidance.mission.schema import Mission
-from sitl.runs.assembly import link_and_faults
-from sitl.viewer.output import DEFAULT_CONNECT_URL, RerunOutput, check_connect_url, has_display, viewer_listening
+from contract import Fault, LinkModel
+from guidance.mission import Mission
+from sitl.runs import link_and_faults
+from sitl.viewer import DEFAULT_CONNECT_URL, RerunOutput, check_connect_url, has_display, viewer_listening
 
 
 def endpoint(text: str) -> tuple[str, int]:

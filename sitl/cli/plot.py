@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from sitl.plots.campaign import plot_command
+from sitl.plots import plot_command
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -10,9 +10,7 @@ from pathlib import Path
 from guidance.command import add_signing_flag, add_wind_source_flag, signing_key
 from sitl.cli.options import add_link_flags, add_rerun_flags, command_line_link, rerun_output
 from sitl.mission import load_mission
-from sitl.runs.orchestrate import RRD_NAME, RunError, run_mission
-from sitl.runs.progress import ProgressBar
-from sitl.runs.table import table
+from sitl.runs import RRD_NAME, ProgressBar, RunError, run_mission, table
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

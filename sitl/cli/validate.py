@@ -6,9 +6,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from contract.atmosphere import Turbulence
-from guidance.mission.checks import separation_text
-from guidance.mission.schema import Mission
+from contract import Turbulence
+from guidance.mission import Mission, separation_text
 from sitl.mission import load_mission
 
 

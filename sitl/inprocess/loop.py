@@ -13,12 +13,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aircraft.vehicle import Vehicle, VehicleCommand, VehicleState
-from contract.clock import tick_count
-from guidance.law.controller import FormationController, FormationSpec, GuidanceCommand, LeaderFrame, VirtualLeader
-from guidance.law.formation import Motion, measured_motion
-from guidance.law.se2 import Pose
-from guidance.motion.wind import mean_wind
+from aircraft import Vehicle, VehicleCommand, VehicleState
+from contract import tick_count
+from guidance.law import (
+    FormationController,
+    FormationSpec,
+    GuidanceCommand,
+    LeaderFrame,
+    Motion,
+    Pose,
+    VirtualLeader,
+    measured_motion,
+)
+from guidance.motion import mean_wind
 
 
 def motion_of(state: VehicleState, with_velocity: bool = False) -> Motion:

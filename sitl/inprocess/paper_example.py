@@ -12,15 +12,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from aircraft.unicycle import Unicycle
-from guidance.law.adjoint import Offset
-from guidance.law.controller import FormationSpec
-from guidance.law.formation import steady_velocities
-from guidance.law.profile import LeaderProfile, ProfileSample
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.se2 import Pose, relative
-from guidance.law.tracker import TrackerGains
-from guidance.law.tree import FormationTree, Member
+from aircraft import Unicycle
+from guidance.law import (
+    FormationSpec,
+    FormationTree,
+    LeaderProfile,
+    Member,
+    Offset,
+    Pose,
+    ProfileSample,
+    Saturation,
+    SaturationKind,
+    TrackerGains,
+    relative,
+    steady_velocities,
+)
 from sitl.inprocess.loop import SimulationRecord, simulate
 
 LEADER_SPEED_MPS = 0.06

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from sitl.campaign.runner import CAMPAIGN_RECORD, RESULTS_CSV
+from sitl.campaign import CAMPAIGN_RECORD, RESULTS_CSV
 from sitl.plots.figures import PlotError, pyplot
 from sitl.plots.run import plot_run
 

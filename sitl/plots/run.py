@@ -17,11 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from guidance.mission.load import Mission, MissionError
+from guidance.mission import Mission, MissionError
 from sitl.mission import load_mission
 from sitl.plots.figures import PlotError, pyplot
-from sitl.records.truth import Truth, load_truth
-from sitl.records.tracks import Track, member_tracks, relative_positions, target_distances
+from sitl.records import Track, Truth, load_truth, member_tracks, relative_positions, target_distances
 
 #: The figures written, by file name.
 FIGURES = (

@@ -36,8 +36,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
 
-from contract.links import Direction, LinkModel
-from contract.wire.dialect import addressed
+from contract import Direction, LinkModel
+from contract.wire import addressed
 
 #: Tick times are k / rate: a delay landing on a tick must not slip to the next by rounding.
 _EPSILON_S = 1e-9

@@ -32,8 +32,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 
-from contract.wire.dialect import mavlink
-from sitl.radio.radio import LinkCounts
+from contract.wire import mavlink
+from sitl.radio import LinkCounts
 
 
 class Ignored(StrEnum):

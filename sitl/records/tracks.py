@@ -16,10 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from guidance.law.adjoint import Offset, adjoint_orbit_parts
-from guidance.law.controller import VirtualLeader
-from guidance.law.se2 import relative_parts
-from guidance.mission.load import Mission
+from guidance.law import Offset, VirtualLeader, adjoint_orbit_parts, relative_parts
+from guidance.mission import Mission
 from sitl.records.truth import Truth
 
 

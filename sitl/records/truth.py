@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from aircraft.vehicle import VehicleState
+from aircraft import VehicleState
 
 #: Float columns taken from VehicleState, one (n_ticks, n_vehicles) array each.
 STATE_FIELDS = (

@@ -9,16 +9,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from contract.clock import Clock
-from contract.faults import Fault
-from contract.links import LinkModel
-from guidance.mission.links import with_command_line
-from guidance.mission.load import Mission
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.observers import TickObserver
+from contract import Clock, Fault, LinkModel
+from guidance.mission import Mission, with_command_line
+from sitl.bridge import BridgeConfig, TickObserver
 from sitl.runs.progress import ProgressFile
-from sitl.viewer.logger import RerunLogger
-from sitl.viewer.output import RerunOutput
+from sitl.viewer import RerunLogger, RerunOutput
 
 
 def link_and_faults(

@@ -8,10 +8,8 @@ aircraft never fly the same turbulence and a run repeats bit for bit.
 
 from __future__ import annotations
 
-from aircraft.jsbsim_aircraft import JSBSimAircraft
-from aircraft.unicycle import Unicycle
-from aircraft.vehicle import MAX_SEED, Vehicle
-from guidance.mission.schema import UNICYCLE, Mission, WindSpec
+from aircraft import MAX_SEED, JSBSimAircraft, Unicycle, Vehicle
+from guidance.mission import UNICYCLE, Mission, WindSpec
 
 SEEDS_PER_MISSION_SEED = 256  # above the largest MAVLink system id (254)
 

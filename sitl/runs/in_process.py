@@ -25,22 +25,25 @@ import traceback
 from pathlib import Path
 from typing import TextIO
 
-from contract.wire.memory import MemoryPipe, PipeClosedError
-from contract.wire.signing import KeyFileError, read_key_file
+from contract.wire import KeyFileError, MemoryPipe, PipeClosedError, read_key_file
 from guidance.command import guidance_client
-from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError
-from guidance.guide.client import GuidanceClient
-from guidance.guide.links import ConnectPlan, LinkError, LinkSigning, LinkSpec
-from guidance.mission.load import Mission
-from sitl.bridge.inbox import new_parser
-from sitl.bridge.loop import Bridge
-from sitl.bridge.observers import TickObserver
-from sitl.records.outcome import BridgeResult
+from guidance.guide import (
+    COULD_NOT_FLY_EXIT_CODE,
+    ConnectPlan,
+    GuidanceClient,
+    HandshakeError,
+    LinkError,
+    LinkSigning,
+    LinkSpec,
+)
+from guidance.mission import Mission
+from sitl.bridge import Bridge, TickObserver, new_parser
+from sitl.records import BridgeResult
 from sitl.runs.assembly import bridge_config, bridge_observers, link_and_faults
 from sitl.runs.fleet import build_vehicles
 from sitl.runs.orchestrate import RunError, RunResult, check_exits, prepare_folder, rerun_output
 from sitl.runs.summary import Processes, summarize
-from sitl.viewer.output import RerunOutput
+from sitl.viewer import RerunOutput
 
 #: What the guidance's exit code would be when it lost contact (``formation guide``).
 LOST_CONTACT_EXIT_CODE = 3

@@ -21,11 +21,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE
-from guidance.mission.load import Mission
+from guidance.guide import COULD_NOT_FLY_EXIT_CODE
+from guidance.mission import Mission
 from sitl.runs.progress import read_progress
 from sitl.runs.summary import Processes, Summary, summarize
-from sitl.viewer.output import RerunOutput
+from sitl.viewer import RerunOutput
 
 #: The recording's file name in a run folder when nothing else is asked for.
 RRD_NAME = "run.rrd"

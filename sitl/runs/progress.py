@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
-from aircraft.vehicle import VehicleState
+from aircraft import VehicleState
 
 #: Wall seconds between progress file updates.
 WRITE_INTERVAL_S = 0.2

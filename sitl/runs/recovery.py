@@ -17,9 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from guidance.mission.load import Mission
-from sitl.records.truth import Truth
-from sitl.records.tracks import GuidanceRecord, Track, convergence_time, effective_distances, target_distances
+from guidance.mission import Mission
+from sitl.records import GuidanceRecord, Track, Truth, convergence_time, effective_distances, target_distances
 
 #: What a fault's events text starts with: its kind (sitl.bridge.faults.FaultKind's value).
 _START, _END = "fault_start", "fault_end"

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sitl.records.truth import Truth
+from sitl.records import Truth
 
 
 @dataclass(frozen=True)

@@ -17,21 +17,22 @@ from typing import Any
 
 import numpy as np
 
-from guidance.mission.load import UNICYCLE, Mission, VehicleSpec
-from sitl.records.truth import Truth, load_truth
-from sitl.runs.recovery import FaultRecovery, fault_recoveries
-from sitl.runs.separation import Separation, closest_approach
-from sitl.records.tracks import (
+from guidance.mission import UNICYCLE, Mission, VehicleSpec
+from sitl.records import (
     GuidanceRecord,
     Track,
+    Truth,
     final_parent,
     follower_figures,
     load_guidance_record,
+    load_truth,
     member_tracks,
     relative_positions,
     settled_start,
     wind_errors,
 )
+from sitl.runs.recovery import FaultRecovery, fault_recoveries
+from sitl.runs.separation import Separation, closest_approach
 
 #: An aircraft lower than this above home has hit the ground.
 CRASH_HEIGHT_M = 1.0

@@ -1,6 +1,19 @@
-"""Rerun: the logger that streams a run (a bridge observer, ``logger``), its per-tick
-store (``buffer``), where the recording goes and the viewer process (``output``), how it
-looks and the default blueprint (``blueprint``), and reading an .rrd back (``reading``).
-May import ``guidance``, ``aircraft``, ``sitl.mission``, the run geometry of
-``sitl.records.tracks`` and the tick count of ``sitl.bridge.clock``; not ``sitl.wire``.
+"""Rerun: the logger that streams a run (a bridge observer), its per-tick store, where the
+recording goes and the viewer process, how it looks and its default blueprint, and reading
+an .rrd back (documented user API, docs/rerun.md). rerun-sdk is imported by
+:mod:`sitl.viewer.sdk` alone.
 """
+
+from sitl.viewer.logger import RerunLogger
+from sitl.viewer.output import DEFAULT_CONNECT_URL, RerunOutput, check_connect_url, has_display, viewer_listening
+from sitl.viewer.reading import read_recording
+
+__all__ = [
+    "DEFAULT_CONNECT_URL",
+    "RerunLogger",
+    "RerunOutput",
+    "check_connect_url",
+    "has_display",
+    "read_recording",
+    "viewer_listening",
+]

@@ -9,7 +9,7 @@ import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
-from guidance.mission.load import Mission
+from guidance.mission import Mission
 from sitl.viewer.sdk import rr, rrb
 
 #: The timeline every row is on, in seconds of simulation time.

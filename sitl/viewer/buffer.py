@@ -8,8 +8,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from aircraft.vehicle import VehicleCommand, VehicleState
-from guidance.law.controller import VirtualLeader
+from aircraft import VehicleCommand, VehicleState
+from guidance.law import VirtualLeader
 
 # Columns of the per-member pose array: north_m, east_m, altitude_m, heading_rad (the
 # yaw: where the nose points), airspeed_mps, turn_rate_rps, track_rad (the air-relative

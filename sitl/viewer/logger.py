@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from aircraft.vehicle import VehicleCommand, VehicleState
-from contract.clock import tick_count
-from guidance.law.controller import VirtualLeader
-from guidance.mission.load import Mission
-from sitl.records.tracks import Track, adjoint_targets, convergence_time, relative_positions, target_distances
+from aircraft import VehicleCommand, VehicleState
+from contract import tick_count
+from guidance.law import VirtualLeader
+from guidance.mission import Mission
+from sitl.records import Track, adjoint_targets, convergence_time, relative_positions, target_distances
 from sitl.viewer.blueprint import TIMELINE, default_blueprint, length_scale_m, log_static, member_colors
 from sitl.viewer.buffer import ALT, CMD_ALT, CMD_V, CMD_W, FLOWN_V, FLOWN_W, HDG, TRK, WE, WN, E, N, TickBuffer, V, W
 from sitl.viewer.output import RerunOutput, open_sinks

@@ -38,7 +38,7 @@ from arduplane_link import (
     unicycle,
 )
 
-from aircraft.jsbsim_aircraft import JSBSimAircraft
+from aircraft import JSBSimAircraft
 
 pytestmark = pytest.mark.sitl
 

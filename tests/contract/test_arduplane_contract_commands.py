@@ -26,7 +26,7 @@ from arduplane_link import (
     unicycle,
 )
 
-from contract.geodesy import DEFAULT_HOME
+from contract import DEFAULT_HOME
 
 pytestmark = pytest.mark.sitl
 

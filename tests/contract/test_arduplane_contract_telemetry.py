@@ -24,9 +24,8 @@ from arduplane_link import (
     unicycle,
 )
 
-from contract.atmosphere import Gust
-from contract.geodesy import DEFAULT_HOME
-from sitl.arduplane.telemetry import EKF_WIND_TIME_CONSTANT_S
+from contract import DEFAULT_HOME, Gust
+from sitl.arduplane import EKF_WIND_TIME_CONSTANT_S
 
 pytestmark = pytest.mark.sitl
 

@@ -20,7 +20,7 @@ from arduplane_fake import (
     short_paper_mission,
 )
 
-from guidance.guide.autopilot import HandshakeError, Timing
+from guidance.guide import HandshakeError, Timing
 from sitl.cli import main
 from sitl.mission import load_mission
 

@@ -20,10 +20,10 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from aircraft.vehicle import VehicleCommand
-from guidance.guide.client import GuidanceClient
+from aircraft import VehicleCommand
+from guidance.guide import GuidanceClient
 from sitl.mission import load_mission
-from sitl.runs.fleet import build_vehicles
+from sitl.runs import build_vehicles
 
 from helpers import REPO_ROOT
 

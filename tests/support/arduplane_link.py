@@ -23,11 +23,10 @@ import numpy as np
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
-from sitl.records.truth import Truth, load_truth
+from aircraft import Unicycle
+from contract import envelope_for
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.records import Truth, load_truth
 
 GCS_SYSTEM = 255
 GCS_COMPONENT = apm.MAV_COMP_ID_MISSIONPLANNER

@@ -3,7 +3,7 @@ is 0.0, so a state built here keeps its meaning when VehicleState gains a field.
 
 import dataclasses
 
-from aircraft.vehicle import VehicleState
+from aircraft import VehicleState
 
 
 def vehicle_state(**values) -> VehicleState:

@@ -13,8 +13,8 @@ import numpy as np
 from pymavlink import mavutil
 
 from sitl.mission import load_mission
-from sitl.records.truth import Truth, load_truth
-from sitl.runs.orchestrate import run_mission
+from sitl.records import Truth, load_truth
+from sitl.runs import run_mission
 
 from helpers import REPO_ROOT
 

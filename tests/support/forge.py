@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, encoder, mavlink
+from contract.wire import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, encoder, mavlink
 
 #: ArduPlane custom modes an attacker switches to (ArduPlane/mode.h, Mode::Number):
 #: MANUAL, CIRCLE, FBWA, RTL, LOITER, GUIDED.

@@ -9,13 +9,11 @@ import socket
 import threading
 from pathlib import Path
 
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import encoder, mavlink
-from guidance.guide.client import GuidanceClient
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
-from sitl.records.truth import Truth, load_truth
-from sitl.runs.fleet import build_vehicles
+from contract.wire import Mode, encoder, mavlink
+from guidance.guide import GuidanceClient
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.records import Truth, load_truth
+from sitl.runs import build_vehicles
 
 GROUND_STATION_SYSTEM_ID = 255
 

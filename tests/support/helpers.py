@@ -3,7 +3,7 @@
 import re
 from pathlib import Path
 
-from contract.wire.dialect import mavlink
+from contract.wire import mavlink
 
 #: The repository: tests/support/ is two folders below it.
 REPO_ROOT = Path(__file__).resolve().parents[2]

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 
 from forge import ATTACKER_COMPONENT_ID, ATTACKER_SYSTEM_ID, Forge, ForgeConfig, Kind
 
-from contract.wire.dialect import encoder, mavlink
+from contract.wire import encoder, mavlink
 
 Address = tuple[str, int]
 

@@ -24,9 +24,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ground_station import fly_with_ground_station
 
-from contract.wire.arduplane import Mode
+from contract.wire import Mode
 from sitl.mission import load_mission
-from sitl.records.tracks import effective_distances, load_guidance_record, member_tracks
+from sitl.records import effective_distances, load_guidance_record, member_tracks
 
 from helpers import REPO_ROOT
 

@@ -14,13 +14,19 @@ import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from contract.wire.arduplane import ROLL_ONLY_TYPE_MASK, Mode
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
-from contract.wire.framing import decode_datagram, pack
-from contract.wire.udp import MAX_DATAGRAM_BYTES, batch_packets
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
-from sitl.records.outcome import BridgeResult
+from contract.wire import (
+    LOCKSTEP_COMPONENT_ID,
+    LOCKSTEP_SYSTEM_ID,
+    MAX_DATAGRAM_BYTES,
+    ROLL_ONLY_TYPE_MASK,
+    Mode,
+    batch_packets,
+    decode_datagram,
+    mavlink,
+    pack,
+)
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.records import BridgeResult
 
 CLIENT_SYSTEM_ID = 255
 CLIENT_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER

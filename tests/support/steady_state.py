@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from flights import Flight
 
-from guidance.law.se2 import wrap_angle
+from guidance.law import wrap_angle
 
 
 def theta_bar(v: float, w: float, x: float, y: float) -> float:

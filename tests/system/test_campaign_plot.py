@@ -11,11 +11,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from sitl.campaign.runner import CAMPAIGN_RECORD, FIGURES, columns, write_tables
-from sitl.campaign.spec import load_campaign
+from sitl.campaign import CAMPAIGN_RECORD, FIGURES, columns, load_campaign, write_tables
 from sitl.cli import main
-from sitl.plots.campaign import OUTCOMES, campaign_figures, plot_campaign, read_results
-from sitl.plots.figures import PlotError
+from sitl.plots import OUTCOMES, PlotError, campaign_figures, plot_campaign, read_results
 
 from helpers import REPO_ROOT
 

@@ -16,12 +16,10 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from guidance.mission.load import MissionError
-from sitl.campaign import ray_cluster, runner
-from sitl.campaign.runner import ROW_NAME, figures, fly_variant, run_campaign, run_folder
-from sitl.campaign.spec import load_campaign
+from guidance.mission import MissionError
+from sitl.campaign import ROW_NAME, figures, fly_variant, load_campaign, ray_cluster, run_campaign, run_folder, runner
 from sitl.cli import main
-from sitl.runs.orchestrate import RunError
+from sitl.runs import RunError
 
 from helpers import UNICYCLE_PAIR
 

@@ -31,7 +31,7 @@ from steady_state import (
     weak_tree,
 )
 
-from guidance.law.formation import FormationType
+from guidance.law import FormationType
 
 pytestmark = [pytest.mark.sitl, pytest.mark.jsbsim]
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from arduplane_fake import ROOT, VehicleArduPlane
 
-from guidance.guide.client import GuidanceClient
+from guidance.guide import GuidanceClient
 from sitl.mission import load_mission
 
 PARAMS = {"ROLL_LIMIT_DEG": 45.0, "AIRSPEED_MIN": 0.0, "AIRSPEED_MAX": 100.0}

@@ -7,15 +7,21 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.unicycle import Unicycle
-from contract.wire.dialect import mavlink
+from aircraft import Unicycle
+from contract.wire import mavlink
 from guidance.command import guidance_client
-from guidance.guide.links import plan_connections
-from guidance.guide.recorder import UNSEEN_SOURCE, GuideRecorder
-from guidance.guide.telemetry import AircraftTelemetry, WindObservation, WindSource, WindUsed
-from guidance.law.se2 import wrap_angle
-from guidance.motion.wind import GUST_BIAS_TIME_CONSTANT_S, air_track_rad
-from sitl.inprocess.loop import motion_of
+from guidance.guide import (
+    UNSEEN_SOURCE,
+    AircraftTelemetry,
+    GuideRecorder,
+    WindObservation,
+    WindSource,
+    WindUsed,
+    plan_connections,
+)
+from guidance.law import wrap_angle
+from guidance.motion import GUST_BIAS_TIME_CONSTANT_S, air_track_rad
+from sitl.inprocess import motion_of
 from sitl.mission import load_mission
 
 from helpers import REPO_ROOT, quick_mission

@@ -17,13 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from contract.wire.memory import GUIDANCE_ADDRESS, MemoryPipe, PipeClosedError
-from guidance.guide.client import GuidanceClient
-from guidance.guide.links import LinkSpec
-from sitl.bridge.loop import Bridge
+from contract.wire import GUIDANCE_ADDRESS, MemoryPipe, PipeClosedError
+from guidance.guide import GuidanceClient, LinkSpec
+from sitl.bridge import Bridge
 from sitl.mission import load_mission
-from sitl.runs.in_process import run_mission_in_process
-from sitl.runs.orchestrate import RunError, run_mission, write_fresh_key
+from sitl.runs import RunError, run_mission, run_mission_in_process, write_fresh_key
 
 from helpers import UNICYCLE_PAIR, short_mission
 

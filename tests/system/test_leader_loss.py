@@ -15,22 +15,21 @@ from arduplane_fake import GUIDED, RTL, FakeArduPlane, apm, fly, short_paper_mis
 from ground_station import fly_with_ground_station
 from mission_tables import BASE
 
-from contract.wire.arduplane import Mode
-from guidance.guide.autopilot import Phase
-from guidance.guide.liveness import (
+from contract.wire import Mode
+from guidance.guide import (
     DEFAULT_PARENT_TIMEOUT_S,
     ENGINE_OUT_DEFICIT_M,
     ENGINE_OUT_HOLD_S,
     ENGINE_OUT_SINK_MPS,
     ENGINE_OUT_THROTTLE_PCT,
+    AircraftTelemetry,
     Liveness,
+    Phase,
 )
-from guidance.guide.telemetry import AircraftTelemetry
-from guidance.mission.load import MissionError
+from guidance.mission import MissionError
 from sitl.mission import load_mission, parse_mission
-from sitl.records.truth import load_truth
-from sitl.runs.summary import summarize
-from sitl.records.tracks import effective_distances, load_guidance_record, member_tracks, relative_positions
+from sitl.records import effective_distances, load_guidance_record, load_truth, member_tracks, relative_positions
+from sitl.runs import summarize
 
 from helpers import REPO_ROOT
 

@@ -9,10 +9,8 @@ import pytest
 from mission_tables import BASE
 from pair_runs import pair_mission
 
-from contract.faults import Fault, FaultKind
-from contract.links import Direction, LinkQuality
-from guidance.mission.load import MissionError
-from guidance.mission.schema import FAULT_KEYS, LINK_KEYS
+from contract import Direction, Fault, FaultKind, LinkQuality
+from guidance.mission import FAULT_KEYS, LINK_KEYS, MissionError
 from sitl.cli import main
 from sitl.mission import parse_mission
 

@@ -6,16 +6,22 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.unicycle import Unicycle
-from guidance.law.adjoint import Offset
-from guidance.law.controller import FormationSpec
-from guidance.law.profile import LeaderProfile, Segment
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.se2 import Pose, compose, relative
-from guidance.law.tracker import TrackerGains
-from guidance.law.tree import FormationTree, Member
-from sitl.inprocess import paper_example
-from sitl.inprocess.loop import simulate
+from aircraft import Unicycle
+from guidance.law import (
+    FormationSpec,
+    FormationTree,
+    LeaderProfile,
+    Member,
+    Offset,
+    Pose,
+    Saturation,
+    SaturationKind,
+    Segment,
+    TrackerGains,
+    compose,
+    relative,
+)
+from sitl.inprocess import paper_example, simulate
 
 V0, W0 = 0.06, 0.05  # Sec. V-A
 

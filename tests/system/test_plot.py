@@ -9,8 +9,8 @@ import pytest
 
 from sitl.cli import main
 from sitl.mission import load_mission
-from sitl.plots.run import FIGURES
-from sitl.runs.orchestrate import run_mission
+from sitl.plots import FIGURES
+from sitl.runs import run_mission
 
 from helpers import short_mission
 

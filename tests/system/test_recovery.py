@@ -9,9 +9,8 @@ import pytest
 
 from sitl.cli import main
 from sitl.mission import load_mission
-from sitl.records.truth import load_truth
-from sitl.runs.recovery import faults_from_events
-from sitl.records.tracks import member_tracks, target_distances
+from sitl.records import load_truth, member_tracks, target_distances
+from sitl.runs import faults_from_events
 
 from helpers import UNICYCLE_PAIR
 

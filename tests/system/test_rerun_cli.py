@@ -8,9 +8,8 @@ import pytest
 
 from sitl.cli import main
 from sitl.mission import load_mission
-from sitl.runs.orchestrate import logging_overhead, run_mission
-from sitl.runs.progress import ProgressBar, ProgressFile, format_progress, read_progress
-from sitl.viewer.reading import read_recording
+from sitl.runs import ProgressBar, ProgressFile, format_progress, logging_overhead, read_progress, run_mission
+from sitl.viewer import read_recording
 
 from helpers import quick_mission, short_mission
 

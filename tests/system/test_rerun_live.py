@@ -16,10 +16,9 @@ import numpy as np
 import pytest
 
 from sitl.mission import load_mission
-from sitl.records.truth import load_truth
-from sitl.runs.orchestrate import run_mission
-from sitl.viewer.output import RerunOutput, viewer_listening
-from sitl.viewer.reading import read_recording
+from sitl.records import load_truth
+from sitl.runs import run_mission
+from sitl.viewer import RerunOutput, read_recording, viewer_listening
 
 from helpers import quick_mission, short_mission
 

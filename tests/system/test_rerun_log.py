@@ -16,14 +16,12 @@ import numpy as np
 import pytest
 from constructed import vehicle_state
 
-from aircraft.vehicle import FlownCommand, VehicleCommand, VehicleState
-from guidance.mission.load import Mission
+from aircraft import FlownCommand, VehicleCommand, VehicleState
+from guidance.mission import Mission
 from sitl.mission import load_mission
-from sitl.records.truth import Truth, load_truth
-from sitl.runs.orchestrate import run_mission
-from sitl.viewer.logger import RerunLogger
-from sitl.viewer.output import RerunOutput
-from sitl.viewer.reading import read_recording
+from sitl.records import Truth, load_truth
+from sitl.runs import run_mission
+from sitl.viewer import RerunLogger, RerunOutput, read_recording
 
 from helpers import MISSIONS, short_mission
 

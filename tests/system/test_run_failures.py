@@ -18,12 +18,11 @@ import pytest
 from constructed import vehicle_state
 from pair_runs import pair_mission
 
-from contract.envelope import FlownCommand
+from contract import FlownCommand
 from sitl.cli import main
 from sitl.mission import load_mission
-from sitl.records.truth import TruthRecorder
-from sitl.runs import orchestrate
-from sitl.runs.summary import CRASH_HEIGHT_M, summarize
+from sitl.records import TruthRecorder
+from sitl.runs import CRASH_HEIGHT_M, orchestrate, summarize
 
 #: Two unicycles flying north at 2 m/s, the wingman 5 m behind the leader: with a
 #: straight leader its adjoint orbit is that slot (eq. (19)), so it starts converged.

@@ -9,7 +9,7 @@ import warnings
 import pytest
 
 from sitl.mission import load_mission
-from sitl.runs.orchestrate import RunError, run_mission
+from sitl.runs import RunError, run_mission
 
 from helpers import short_mission
 

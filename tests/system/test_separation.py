@@ -10,13 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from contract.envelope import wingspan_m
-from guidance.mission.checks import closest_slots, default_min_separation_m, slot_poses
-from guidance.mission.load import MissionError
+from contract import wingspan_m
+from guidance.mission import MissionError, closest_slots, default_min_separation_m, slot_poses
 from sitl.cli import main
 from sitl.mission import load_mission
-from sitl.records.truth import Truth
-from sitl.runs.separation import closest_approach
+from sitl.records import Truth
+from sitl.runs import closest_approach
 
 from helpers import REPO_ROOT
 

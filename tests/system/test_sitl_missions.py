@@ -13,16 +13,14 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from contract.wire.dialect import encoder, mavlink
-from guidance.dialects.arduplane import roll_quaternion
-from guidance.guide.client import GuidanceClient
-from sitl.arduplane.attitude import euler_from_quaternion
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
+from contract.wire import encoder, mavlink
+from guidance.dialects import roll_quaternion
+from guidance.guide import GuidanceClient
+from sitl.arduplane import euler_from_quaternion
+from sitl.bridge import Bridge, BridgeConfig
 from sitl.mission import load_mission
-from sitl.records.truth import load_truth
-from sitl.runs.fleet import build_vehicles
-from sitl.runs.orchestrate import run_mission
+from sitl.records import load_truth
+from sitl.runs import build_vehicles, run_mission
 
 from helpers import REPO_ROOT, short_mission
 

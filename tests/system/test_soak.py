@@ -17,7 +17,7 @@ import pytest
 from hostile import hostile_peer
 
 from sitl.mission import load_mission
-from sitl.runs.orchestrate import GUIDANCE_PORT_NAME, run_mission
+from sitl.runs import GUIDANCE_PORT_NAME, run_mission
 
 from helpers import REPO_ROOT
 

@@ -14,11 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from guidance.guide.recorder import UNSEEN_SOURCE
-from guidance.guide.telemetry import WindUsed
-from sitl.arduplane.telemetry import EKF_WIND_TIME_CONSTANT_S
+from guidance.guide import UNSEEN_SOURCE, WindUsed
+from sitl.arduplane import EKF_WIND_TIME_CONSTANT_S
 from sitl.mission import load_mission
-from sitl.runs.orchestrate import run_mission
+from sitl.runs import run_mission
 
 from helpers import short_mission
 

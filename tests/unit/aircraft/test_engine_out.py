@@ -18,17 +18,18 @@ from dataclasses import replace
 
 import pytest
 
-from aircraft.autopilot_tuning import isa_density_ratio, tuning_for
-from aircraft.jsbsim_aircraft import JSBSimAircraft
-from aircraft.unicycle import DEFAULT_GLIDE_RATIO, Unicycle
-from aircraft.vehicle import VehicleCommand, VehicleState
-from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import encoder
-from contract.wire.framing import decode_datagram
-from sitl.arduplane.autopilot import Autopilot
-from sitl.arduplane.parameters import Parameters, arduplane_parameters
-from sitl.arduplane.telemetry import BodyRates, TelemetryEncoder
+from aircraft import (
+    DEFAULT_GLIDE_RATIO,
+    JSBSimAircraft,
+    Unicycle,
+    VehicleCommand,
+    VehicleState,
+    isa_density_ratio,
+    tuning_for,
+)
+from contract import UNBOUNDED_UNICYCLE, envelope_for
+from contract.wire import Mode, decode_datagram, encoder
+from sitl.arduplane import Autopilot, BodyRates, Parameters, TelemetryEncoder, arduplane_parameters
 
 ALTITUDE_M = 800.0  # high enough for a minute's glide well above the ground protection
 TURN_RPS = math.radians(3.0)  # a gentle turn: 14 deg of bank at 45 m/s

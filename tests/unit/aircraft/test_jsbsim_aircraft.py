@@ -15,10 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from aircraft.jsbsim_aircraft import JSBSimAircraft, TrimError
-from aircraft.jsbsim_loader import jsbsim_root
-from aircraft.vehicle import VehicleCommand
-from contract.envelope import GRAVITY_MPS2, envelope_for
+from aircraft import JSBSimAircraft, TrimError, VehicleCommand, jsbsim_root
+from contract import GRAVITY_MPS2, envelope_for
 
 pytestmark = pytest.mark.jsbsim
 

@@ -14,9 +14,8 @@ import random
 
 import pytest
 
-from aircraft.jsbsim_aircraft import JSBSimAircraft
-from aircraft.vehicle import VehicleCommand
-from contract.envelope import Envelope, envelope_for
+from aircraft import JSBSimAircraft, VehicleCommand
+from contract import Envelope, envelope_for
 
 pytestmark = pytest.mark.jsbsim
 

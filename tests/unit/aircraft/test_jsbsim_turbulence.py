@@ -8,12 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.autopilot_tuning import tuning_for, turbulence_floor_mps
-from aircraft.jsbsim_aircraft import FT_M, JSBSimAircraft
-from aircraft.vehicle import VehicleCommand
-from contract.atmosphere import Gust, Turbulence
-from contract.envelope import envelope_for
-from contract.geodesy import DEFAULT_HOME
+from aircraft import FT_M, JSBSimAircraft, VehicleCommand, tuning_for, turbulence_floor_mps
+from contract import DEFAULT_HOME, Gust, Turbulence, envelope_for
 
 pytestmark = pytest.mark.jsbsim
 

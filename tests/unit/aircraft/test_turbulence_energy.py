@@ -5,10 +5,8 @@ changes."""
 
 import pytest
 
-from aircraft.autopilot_tuning import speed_climb_gain, tuning_for
-from aircraft.jsbsim_aircraft import JSBSimAircraft
-from aircraft.vehicle import VehicleCommand
-from contract.atmosphere import Turbulence
+from aircraft import JSBSimAircraft, VehicleCommand, speed_climb_gain, tuning_for
+from contract import Turbulence
 
 pytestmark = pytest.mark.jsbsim
 

@@ -13,10 +13,8 @@ import math
 
 import pytest
 
-from aircraft.jsbsim_aircraft import JSBSimAircraft
-from aircraft.unicycle import Unicycle
-from aircraft.vehicle import FlownCommand, Vehicle, VehicleCommand, VehicleState, steps_for
-from contract.envelope import envelope_for
+from aircraft import FlownCommand, JSBSimAircraft, Unicycle, Vehicle, VehicleCommand, VehicleState, steps_for
+from contract import envelope_for
 
 AIRSPEED_MPS = 45.0
 ALTITUDE_M = 300.0

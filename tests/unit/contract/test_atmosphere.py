@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from aircraft.unicycle import Unicycle
-from contract.atmosphere import Gust, Turbulence
-from guidance.mission.schema import MissionGust, WindSpec
-from sitl.records.truth import TruthRecorder, load_truth
-from sitl.runs.fleet import apply_air, turbulence_seed
+from aircraft import Unicycle
+from contract import Gust, Turbulence
+from guidance.mission import MissionGust, WindSpec
+from sitl.records import TruthRecorder, load_truth
+from sitl.runs import apply_air, turbulence_seed
 
 GUST = Gust(start_s=2.0, duration_s=5.0, north_mps=3.0, east_mps=-4.0, down_mps=1.0, ramp_s=1.5)
 

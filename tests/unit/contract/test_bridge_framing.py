@@ -9,8 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from contract.wire.dialect import encoder, mavlink
-from contract.wire.framing import Framer, decode_datagram, framer, pack
+from contract.wire import Framer, decode_datagram, encoder, framer, mavlink, pack
 
 SCALAR_TYPES = [
     "HEARTBEAT", "SYS_STATUS", "SYSTEM_TIME", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "LOCAL_POSITION_NED",

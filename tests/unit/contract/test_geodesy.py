@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from contract.geodesy import (
+from contract import (
     WGS84_ECCENTRICITY_SQ,
     LocalFrame,
     degrees_e7,

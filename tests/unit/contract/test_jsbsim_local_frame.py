@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from contract.geodesy import (
+from contract import (
     WGS84_ECCENTRICITY_SQ,
     WGS84_SEMI_MAJOR_AXIS_M,
     LocalFrame,

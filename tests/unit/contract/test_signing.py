@@ -12,29 +12,31 @@ import numpy as np
 import pytest
 from scripted import GUIDED, RTL, ScriptedClient, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import encoder, mavlink
-from contract.wire.framing import decode_datagram, framer, pack
-from contract.wire.signing import (
+from aircraft import Unicycle
+from contract import envelope_for
+from contract.wire import (
     NEW_STREAM_WINDOW,
     KeyFileError,
+    Mode,
     Signer,
     Verifier,
     check_exposure,
+    decode_datagram,
+    encoder,
+    framer,
     key_from_passphrase,
+    mavlink,
+    pack,
     read_key_file,
     unsigned,
     wall_stamp,
 )
-from guidance.mission.load import MissionError
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
+from guidance.mission import MissionError
+from sitl.bridge import Bridge, BridgeConfig
 from sitl.cli import main
 from sitl.mission import load_mission
-from sitl.records.truth import load_truth
-from sitl.runs.orchestrate import KEY_NAME, run_mission
+from sitl.records import load_truth
+from sitl.runs import KEY_NAME, run_mission
 
 from helpers import SIGNING_STAMP as STAMP
 from helpers import pymavlink_receiver, pymavlink_sender, quick_mission, short_mission

@@ -8,25 +8,37 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from aircraft.unicycle import Unicycle
-from guidance.law.adjoint import (
+from aircraft import Unicycle
+from guidance.law import (
+    FormationSpec,
+    FormationTree,
+    FormationType,
+    LeaderProfile,
+    Member,
+    Motion,
     Offset,
+    Pose,
+    ProfileSample,
+    Saturation,
+    SaturationKind,
+    Segment,
     SingularTaskError,
+    TrackerGains,
     adjoint_orbit,
     adjoint_orbit_parts,
     adjoint_velocity,
     adjoint_velocity_vector,
+    airspeed_bounds,
+    classify,
+    follower_target,
     is_singular,
+    relative,
+    steady_velocities,
     theta_bar,
+    unicycle_displacement,
+    wrap_angle,
 )
-from guidance.law.controller import FormationSpec
-from guidance.law.formation import FormationType, Motion, airspeed_bounds, classify, follower_target, steady_velocities
-from guidance.law.profile import LeaderProfile, ProfileSample, Segment
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.se2 import Pose, relative, unicycle_displacement, wrap_angle
-from guidance.law.tracker import TrackerGains
-from guidance.law.tree import FormationTree, Member
-from sitl.inprocess.loop import simulate
+from sitl.inprocess import simulate
 
 speeds = st.floats(0.05, 80.0)
 turn_rates = st.floats(-0.5, 0.5)

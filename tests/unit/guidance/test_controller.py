@@ -4,13 +4,18 @@ import math
 
 import pytest
 
-from guidance.law.adjoint import Offset
-from guidance.law.controller import FormationController, FormationSpec
-from guidance.law.formation import measured_motion
-from guidance.law.profile import LeaderProfile
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.tracker import TrackerGains
-from guidance.law.tree import FormationTree, Member
+from guidance.law import (
+    FormationController,
+    FormationSpec,
+    FormationTree,
+    LeaderProfile,
+    Member,
+    Offset,
+    Saturation,
+    SaturationKind,
+    TrackerGains,
+    measured_motion,
+)
 
 GUIDANCE_HZ = 10.0
 TELEMETRY_HZ = 5.0  # a new sample every second tick

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from guidance.motion.wind import (
+from guidance.motion import (
     ARDUPILOT_WIND_JUMP_MPS,
     ARDUPILOT_WIND_TIME_CONSTANT_S,
     WindEstimator,

@@ -6,11 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from contract.wire.dialect import mavlink
-from guidance.dialects.arduplane import ArduPlane
-from guidance.dialects.seam import Limits
-from guidance.guide.commands import AircraftOutput, AirspeedRule, AirspeedSender
-from guidance.law.controller import GuidanceCommand
+from contract.wire import mavlink
+from guidance.dialects import ArduPlane, Limits
+from guidance.guide import AircraftOutput, AirspeedRule, AirspeedSender
+from guidance.law import GuidanceCommand
 
 LIMITS = Limits(math.radians(45.0), 30.0, 65.0)
 RULE = AirspeedRule(deadband_fraction=0.001, refresh_s=1.0)

@@ -7,21 +7,25 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from aircraft.unicycle import Unicycle
-from aircraft.vehicle import VehicleCommand
-from contract.wire.dialect import mavlink
-from guidance.guide.latency import DELAY_BOUND_S, STALE_S, LatencyCompensation
-from guidance.guide.recorder import GuideResult
-from guidance.guide.telemetry import AircraftTelemetry, WindSource
-from guidance.law.adjoint import Offset
-from guidance.law.controller import FormationController, FormationSpec
-from guidance.law.formation import Motion, follower_target
-from guidance.law.profile import LeaderProfile, Segment
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.tracker import TrackerGains
-from guidance.law.tree import FormationTree, Member
-from guidance.motion.prediction import predict_motion
-from sitl.inprocess.loop import motion_of
+from aircraft import Unicycle, VehicleCommand
+from contract.wire import mavlink
+from guidance.guide import DELAY_BOUND_S, STALE_S, AircraftTelemetry, GuideResult, LatencyCompensation, WindSource
+from guidance.law import (
+    FormationController,
+    FormationSpec,
+    FormationTree,
+    LeaderProfile,
+    Member,
+    Motion,
+    Offset,
+    Saturation,
+    SaturationKind,
+    Segment,
+    TrackerGains,
+    follower_target,
+)
+from guidance.motion import predict_motion
+from sitl.inprocess import motion_of
 
 V_MPS, W_RPS = 45.0, 0.0785
 

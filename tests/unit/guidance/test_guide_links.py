@@ -6,16 +6,8 @@ import socket
 
 import pytest
 
-from contract.wire.dialect import mavlink
-from guidance.guide.links import (
-    FastUdpLink,
-    LinkError,
-    LinkSpec,
-    PymavlinkLink,
-    open_link,
-    parse_link,
-    plan_connections,
-)
+from contract.wire import mavlink
+from guidance.guide import FastUdpLink, LinkError, LinkSpec, PymavlinkLink, open_link, parse_link, plan_connections
 from sitl.cli import main
 
 from helpers import REPO_ROOT

@@ -6,11 +6,7 @@ import random
 
 import pytest
 
-from guidance.law.profile import LeaderProfile, Segment
-from guidance.law.root import RootHeadingHold
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.se2 import wrap_angle
-from guidance.law.tracker import TrackerGains
+from guidance.law import LeaderProfile, RootHeadingHold, Saturation, SaturationKind, Segment, TrackerGains, wrap_angle
 
 GAINS = TrackerGains(5.0, 0.15, heading_saturation=Saturation(SaturationKind.TANH, 1.0))
 

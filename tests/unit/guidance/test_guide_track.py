@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from contract.wire.dialect import mavlink
-from guidance.guide.telemetry import TRACK_RATE_WINDOW_S, AircraftTelemetry
-from guidance.motion.track import TrackRateEstimator
+from contract.wire import mavlink
+from guidance.guide import TRACK_RATE_WINDOW_S, AircraftTelemetry
+from guidance.motion import TrackRateEstimator
 
 
 def _circle(times_s, speed_mps, turn_rate_rps, course0_rad):

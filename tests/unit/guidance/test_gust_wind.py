@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from guidance.motion.wind import GUST_BIAS_TIME_CONSTANT_S, GustWind
+from guidance.motion import GUST_BIAS_TIME_CONSTANT_S, GustWind
 
 AIRSPEED_MPS = 50.0
 SIDESLIP_RAD = math.radians(1.0)

@@ -9,15 +9,10 @@ import sys
 import pytest
 from mission_tables import BASE
 
-from contract.clock import Clock
-from contract.geodesy import DEFAULT_HOME
-from guidance.law.adjoint import Offset, adjoint_velocity
-from guidance.law.formation import FormationType
-from guidance.law.saturation import Saturation
-from guidance.law.tracker import TrackerGains
-from guidance.mission.load import MissionError
-from guidance.mission.schema import Rates, SitlSettings
-from guidance.motion.wind import WindSource
+from contract import DEFAULT_HOME, Clock
+from guidance.law import FormationType, Offset, Saturation, TrackerGains, adjoint_velocity
+from guidance.mission import MissionError, Rates, SitlSettings
+from guidance.motion import WindSource
 from sitl.cli import main
 from sitl.mission import load_mission, parse_mission
 

@@ -24,8 +24,8 @@ import numpy as np
 import pytest
 from flights import MISSIONS, SHIPPED, Flight
 
-from guidance.law.formation import steady_velocities
-from guidance.mission.load import UNICYCLE
+from guidance.law import steady_velocities
+from guidance.mission import UNICYCLE
 from sitl.mission import load_mission
 
 pytestmark = pytest.mark.sitl

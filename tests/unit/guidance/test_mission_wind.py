@@ -7,15 +7,10 @@ import math
 
 import pytest
 
-from aircraft.autopilot_tuning import turbulence_floor_mps
-from contract.atmosphere import Gust, Turbulence
-from contract.envelope import envelope_for
-from contract.geodesy import DEFAULT_HOME
-from guidance.law.controller import LeaderFrame
-from guidance.law.formation import airspeed_bounds
-from guidance.mission.load import MissionError
-from guidance.mission.schema import Mission, MissionGust, WindSpec
-from guidance.mission.tables import MAX_SEED, LeaderTable
+from aircraft import turbulence_floor_mps
+from contract import DEFAULT_HOME, Gust, Turbulence, envelope_for
+from guidance.law import LeaderFrame, airspeed_bounds
+from guidance.mission import MAX_SEED, LeaderTable, Mission, MissionError, MissionGust, WindSpec
 from sitl.cli import main
 from sitl.mission import load_mission, parse_mission
 

@@ -6,11 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from guidance.law.formation import Motion
-from guidance.law.se2 import wrap_angle
-from guidance.motion.prediction import predict_motion
-from guidance.law.rates import RateEstimator
-from guidance.motion.track import TrackRateEstimator
+from guidance.law import Motion, RateEstimator, wrap_angle
+from guidance.motion import TrackRateEstimator, predict_motion
 
 V_MPS, W_RPS = 45.0, 0.12
 

@@ -5,13 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from guidance.law.adjoint import Offset
-from guidance.law.controller import FormationController, FormationSpec
-from guidance.law.formation import Motion
-from guidance.law.profile import LeaderProfile
-from guidance.law.tracker import TrackerGains
-from guidance.law.tree import FormationTree, Member
-from guidance.law.rates import RateEstimator
+from guidance.law import (
+    FormationController,
+    FormationSpec,
+    FormationTree,
+    LeaderProfile,
+    Member,
+    Motion,
+    Offset,
+    RateEstimator,
+    TrackerGains,
+)
 
 
 def test_slope_of_a_line_is_exact_and_noise_is_averaged():

@@ -5,23 +5,34 @@ import math
 
 import pytest
 
-from guidance.law.adjoint import Offset, task_pose, theta_bar
-from guidance.law.controller import FormationController, FormationSpec
-from guidance.law.formation import Motion, follower_target, steady_velocities
-from guidance.law.profile import LeaderProfile, ProfileSample, Segment
-from guidance.law.reparent import (
+from guidance.law import (
     PROFILE,
     REJOIN_HOLD_S,
+    FormationController,
+    FormationSpec,
+    FormationTree,
+    LeaderProfile,
+    Member,
+    Motion,
+    Offset,
+    Pose,
+    ProfileSample,
     Reparenter,
+    Saturation,
+    SaturationKind,
+    Segment,
+    TrackerGains,
+    compose,
     composed_offset,
     effective_links,
+    follower_target,
+    relative,
     slot_poses,
+    steady_velocities,
     successor_order,
+    task_pose,
+    theta_bar,
 )
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.se2 import Pose, compose, relative
-from guidance.law.tracker import TrackerGains
-from guidance.law.tree import FormationTree, Member
 
 # the depth-2 tree of missions/strict_tree_c172p.toml, and one more level below left_outer
 STRICT = ProfileSample(45.0, math.radians(4.0))

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from guidance.law.saturation import Saturation, SaturationKind
+from guidance.law import Saturation, SaturationKind
 
 kinds = st.sampled_from(list(SaturationKind))
 scales = st.floats(0.05, 500.0)

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from guidance.law.se2 import (
+from guidance.law import (
     IDENTITY,
     Pose,
     adjoint,

@@ -5,10 +5,8 @@ sends; a plan without a key signs nothing."""
 import select
 import socket
 
-from contract.wire.dialect import encoder, mavlink
-from contract.wire.framing import pack
-from contract.wire.signing import Signer, key_from_passphrase, wall_stamp
-from guidance.guide.links import PymavlinkLink, open_link, plan_connections
+from contract.wire import Signer, encoder, key_from_passphrase, mavlink, pack, wall_stamp
+from guidance.guide import PymavlinkLink, open_link, plan_connections
 
 from helpers import pymavlink_receiver
 

@@ -7,9 +7,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.se2 import unicycle_displacement, wrap_angle
-from guidance.law.tracker import Target, TrackerGains, lyapunov, track
+from guidance.law import (
+    Saturation,
+    SaturationKind,
+    Target,
+    TrackerGains,
+    lyapunov,
+    track,
+    unicycle_displacement,
+    wrap_angle,
+)
 
 L_M = 1.0
 V0_MPS = 1.0

@@ -3,8 +3,7 @@ no cycles, unique names), each fault named with its vehicle."""
 
 import pytest
 
-from guidance.law.adjoint import Offset
-from guidance.law.tree import FormationTree, Member, TreeError
+from guidance.law import FormationTree, Member, Offset, TreeError
 
 OFF = Offset(-50.0, 50.0)
 

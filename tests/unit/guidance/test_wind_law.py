@@ -8,14 +8,25 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from guidance.law.adjoint import Offset
-from guidance.law.controller import LeaderFrame, VirtualLeader
-from guidance.law.formation import airspeed_bounds
-from guidance.law.profile import LeaderProfile, Segment
-from guidance.law.saturation import Saturation, SaturationKind
-from guidance.law.se2 import Pose, unicycle_displacement, wrap_angle
-from guidance.law.tracker import Target, TrackerGains, lyapunov, track
-from guidance.law.tree import FormationTree, Member
+from guidance.law import (
+    FormationTree,
+    LeaderFrame,
+    LeaderProfile,
+    Member,
+    Offset,
+    Pose,
+    Saturation,
+    SaturationKind,
+    Segment,
+    Target,
+    TrackerGains,
+    VirtualLeader,
+    airspeed_bounds,
+    lyapunov,
+    track,
+    unicycle_displacement,
+    wrap_angle,
+)
 
 L_M = 10.0
 V0_MPS = 10.0

@@ -10,15 +10,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scripted import GUIDED, ScriptedClient, fly_scripted, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
-from contract.wire.arduplane import ROLL_ONLY_TYPE_MASK
-from contract.wire.dialect import encoder, mavlink
-from contract.wire.framing import pack
-from sitl.arduplane.attitude import euler_from_quaternion, read_attitude_target
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
-from sitl.records.truth import load_truth
+from aircraft import Unicycle
+from contract import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
+from contract.wire import ROLL_ONLY_TYPE_MASK, encoder, mavlink, pack
+from sitl.arduplane import euler_from_quaternion, read_attitude_target
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.records import load_truth
 
 C172 = envelope_for("c172p")
 Q_ROLL_30 = [math.cos(math.radians(15)), math.sin(math.radians(15)), 0.0, 0.0]

@@ -11,11 +11,10 @@ import pytest
 from scripted import GUIDED as GUIDED_MODE
 from scripted import ScriptedClient, change_speed, fly_scripted, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
-from sitl.records.truth import ARRAY_FIELDS, load_truth
+from aircraft import Unicycle
+from contract import envelope_for
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.records import ARRAY_FIELDS, load_truth
 
 C172 = envelope_for("c172p")
 GUIDED = ("GUIDED", "GUIDED", "GUIDED")

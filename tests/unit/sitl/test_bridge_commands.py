@@ -18,17 +18,12 @@ from scripted import (
     set_mode,
 )
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.geodesy import ned_to_geodetic
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import mavlink
-from sitl.arduplane import commands
-from sitl.arduplane.commands import Command
-from sitl.arduplane.streams import resolve_rates_hz
-from sitl.arduplane.system import HostedSystem
-from sitl.bridge.config import BridgeConfig
-from sitl.records.truth import load_truth
+from aircraft import Unicycle
+from contract import envelope_for, ned_to_geodetic
+from contract.wire import Mode, mavlink
+from sitl.arduplane import Command, HostedSystem, commands, resolve_rates_hz
+from sitl.bridge import BridgeConfig
+from sitl.records import load_truth
 
 C172 = envelope_for("c172p")
 ACCEPTED, DENIED, FAILED = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED

@@ -4,9 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from aircraft.unicycle import Unicycle
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
+from aircraft import Unicycle
+from sitl.bridge import Bridge, BridgeConfig
 
 
 def test_defaults():

@@ -6,13 +6,12 @@ import numpy as np
 import pytest
 from scripted import GUIDED, LOITER, fly_scripted, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import mavlink
-from sitl.arduplane.failsafe import Change, FailsafeMonitor
-from sitl.bridge.config import BridgeConfig
-from sitl.records.truth import load_truth
+from aircraft import Unicycle
+from contract import UNBOUNDED_UNICYCLE, envelope_for
+from contract.wire import Mode, mavlink
+from sitl.arduplane import Change, FailsafeMonitor
+from sitl.bridge import BridgeConfig
+from sitl.records import load_truth
 
 C172 = envelope_for("c172p")
 

@@ -11,11 +11,10 @@ import pytest
 from pymavlink import mavutil
 from scripted import CLIENT_COMPONENT_ID, CLIENT_SYSTEM_ID, command_long, fly_scripted
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
-from contract.wire.dialect import encoder, mavlink
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
+from aircraft import Unicycle
+from contract import UNBOUNDED_UNICYCLE, envelope_for
+from contract.wire import encoder, mavlink
+from sitl.bridge import Bridge, BridgeConfig
 
 ATTITUDE_ID = mavlink.MAVLINK_MSG_ID_ATTITUDE
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32

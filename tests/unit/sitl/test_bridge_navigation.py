@@ -8,18 +8,14 @@ import numpy as np
 import pytest
 from scripted import fly_scripted
 
-from aircraft.jsbsim_aircraft import JSBSimAircraft
-from aircraft.unicycle import Unicycle
-from contract.envelope import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
-from contract.wire.arduplane import Mode
-from guidance.mission.load import MissionError
-from sitl.arduplane.autopilot import stall_prevention_limit_rad
-from sitl.arduplane.navigation import loiter_radius_m, wrap_angle
-from sitl.arduplane.streams import resolve_rates_hz
-from sitl.arduplane.system import HostedSystem
-from sitl.bridge.config import BridgeConfig
+from aircraft import JSBSimAircraft, Unicycle
+from contract import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
+from contract.wire import Mode
+from guidance.mission import MissionError
+from sitl.arduplane import HostedSystem, loiter_radius_m, resolve_rates_hz, stall_prevention_limit_rad, wrap_angle
+from sitl.bridge import BridgeConfig
 from sitl.mission import load_mission
-from sitl.records.truth import load_truth
+from sitl.records import load_truth
 
 from helpers import REPO_ROOT
 

@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from contract.envelope import UNBOUNDED_UNICYCLE, envelope_for
-from contract.wire.dialect import mavlink
-from sitl.arduplane.parameters import INT16, Parameters, ParamSpec, arduplane_parameters
+from contract import UNBOUNDED_UNICYCLE, envelope_for
+from contract.wire import mavlink
+from sitl.arduplane import INT16, Parameters, ParamSpec, arduplane_parameters
 
 C172 = envelope_for("c172p")
 

@@ -9,19 +9,24 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from aircraft.unicycle import Unicycle
-from aircraft.vehicle import FlownCommand, VehicleCommand
-from contract.envelope import UNBOUNDED_UNICYCLE
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import encoder, mavlink
-from contract.wire.framing import decode_datagram
-from contract.wire.udp import batch_packets
-from sitl.arduplane.autopilot import Autopilot
-from sitl.arduplane.parameters import Parameters, arduplane_parameters
-from sitl.arduplane.streams import STREAMS, TelemetrySchedule, resolve_rates_hz, stream_group
-from sitl.arduplane.system import clamp_text
-from sitl.arduplane.telemetry import BodyRates, TelemetryEncoder, body_rates, pitch_estimate_rad
-from sitl.records.truth import ARRAY_FIELDS, TruthRecorder, load_truth
+from aircraft import FlownCommand, Unicycle, VehicleCommand
+from contract import UNBOUNDED_UNICYCLE
+from contract.wire import Mode, batch_packets, decode_datagram, encoder, mavlink
+from sitl.arduplane import (
+    STREAMS,
+    Autopilot,
+    BodyRates,
+    Parameters,
+    TelemetryEncoder,
+    TelemetrySchedule,
+    arduplane_parameters,
+    body_rates,
+    clamp_text,
+    pitch_estimate_rad,
+    resolve_rates_hz,
+    stream_group,
+)
+from sitl.records import ARRAY_FIELDS, TruthRecorder, load_truth
 
 
 @given(sizes=st.lists(st.integers(1, 280), max_size=60), limit=st.integers(300, 1500))

@@ -10,33 +10,26 @@ import time
 import numpy as np
 import pytest
 
-from aircraft.unicycle import Unicycle
-from contract.clock import LOCKSTEP_SPIN_S, Clock, tick_count
-from contract.envelope import Envelope
-from contract.geodesy import DEFAULT_HOME
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import mavlink
-from contract.wire.udp import wait_readable
-from sitl.arduplane.streams import resolve_rates_hz
-from sitl.arduplane.system import HostedSystem
-from sitl.bridge.clock import (
+from aircraft import Unicycle
+from contract import DEFAULT_HOME, LOCKSTEP_SPIN_S, Clock, Envelope, tick_count
+from contract.wire import Mode, mavlink, wait_readable
+from sitl.arduplane import HostedSystem, resolve_rates_hz
+from sitl.bridge import (
     FREE_RUN_AFTER_TIMEOUTS,
     LATE_DRAIN_LIMIT,
     POLL_S,
+    BridgeConfig,
+    ControlOwnership,
     Heard,
     LockstepClock,
+    Observers,
     RealtimeClock,
     Timeout,
     Wait,
+    display_request,
     tick_clock,
 )
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.control import ControlOwnership
-from sitl.bridge.loop import display_request
-from sitl.bridge.observers import Observers
-from sitl.records.outcome import BridgeCounters, BridgeResult, Ignored
-from sitl.records.records import RunRecords, check_record_names
-from sitl.records.truth import load_truth
+from sitl.records import BridgeCounters, BridgeResult, Ignored, RunRecords, check_record_names, load_truth
 
 A = ("127.0.0.1", 40001)
 B = ("127.0.0.1", 40002)

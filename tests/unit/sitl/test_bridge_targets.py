@@ -8,12 +8,11 @@ import numpy as np
 import pytest
 from scripted import GUIDED, command_int, command_long, fly_scripted, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import mavlink
-from sitl.bridge.config import BridgeConfig
-from sitl.records.truth import load_truth
+from aircraft import Unicycle
+from contract import envelope_for
+from contract.wire import Mode, mavlink
+from sitl.bridge import BridgeConfig
+from sitl.records import load_truth
 
 C172 = envelope_for("c172p")
 HOME_ALT_M = BridgeConfig(duration_s=1.0).home.alt_m

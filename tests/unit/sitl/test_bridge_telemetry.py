@@ -8,13 +8,11 @@ import numpy as np
 import pytest
 from scripted import GUIDED, change_speed, fly_scripted, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.geodesy import ned_to_geodetic
-from contract.wire.arduplane import FLOWN_BASE_MODE, Mode
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, mavlink
-from sitl.bridge.config import BridgeConfig
-from sitl.records.truth import load_truth
+from aircraft import Unicycle
+from contract import envelope_for, ned_to_geodetic
+from contract.wire import FLOWN_BASE_MODE, LOCKSTEP_COMPONENT_ID, Mode, mavlink
+from sitl.bridge import BridgeConfig
+from sitl.records import load_truth
 
 DURATION_S = 10.0
 GUIDANCE_HZ = 20.0

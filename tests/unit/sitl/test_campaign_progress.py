@@ -3,7 +3,7 @@ left at the pace of the runs flown now; redrawn on a terminal, sparse in a log."
 
 import io
 
-from sitl.campaign.progress import LOG_INTERVAL_S, CampaignProgress, duration_text
+from sitl.campaign import LOG_INTERVAL_S, CampaignProgress, duration_text
 
 
 class Clock:

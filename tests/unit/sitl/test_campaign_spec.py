@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from guidance.mission.load import MissionError
-from sitl.campaign.spec import load_campaign, set_dotted
+from guidance.mission import MissionError
+from sitl.campaign import load_campaign, set_dotted
 
 from helpers import REPO_ROOT
 

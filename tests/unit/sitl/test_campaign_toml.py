@@ -7,7 +7,7 @@ import tomllib
 
 import pytest
 
-from sitl.campaign.toml_out import dumps, write
+from sitl.campaign import dumps, write
 
 from helpers import REPO_ROOT
 

@@ -11,16 +11,12 @@ import numpy as np
 import pytest
 from scripted import GUIDED, RTL, ScriptedClient, change_speed, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.wire.arduplane import Mode
-from contract.wire.dialect import encoder, mavlink
-from contract.wire.framing import pack
-from contract.wire.signing import Signer, key_from_passphrase, wall_stamp
-from sitl.arduplane.attitude import read_attitude_target
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
-from sitl.records.truth import load_truth
+from aircraft import Unicycle
+from contract import envelope_for
+from contract.wire import Mode, Signer, encoder, key_from_passphrase, mavlink, pack, wall_stamp
+from sitl.arduplane import read_attitude_target
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.records import load_truth
 
 KEY = key_from_passphrase("handover-passphrase")
 C172 = envelope_for("c172p")

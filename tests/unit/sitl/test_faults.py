@@ -8,14 +8,11 @@ import numpy as np
 import pytest
 from scripted import GUIDED, LOITER, RTL, fly_scripted, roll_target, set_mode
 
-from aircraft.unicycle import DEFAULT_GLIDE_RATIO, Unicycle
-from contract.envelope import envelope_for
-from contract.faults import Fault, FaultKind, fault_problems, parse_fault, parse_mute
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.faults import FaultSchedule
-from sitl.bridge.loop import Bridge
-from sitl.records.truth import load_truth
+from aircraft import DEFAULT_GLIDE_RATIO, Unicycle
+from contract import Fault, FaultKind, envelope_for, fault_problems, parse_fault, parse_mute
+from contract.wire import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID
+from sitl.bridge import Bridge, BridgeConfig, FaultSchedule
+from sitl.records import load_truth
 
 C172 = envelope_for("c172p")
 HZ = 20.0

@@ -18,11 +18,10 @@ from hostile import HostileConfig, hostile_peer
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from sitl.bridge.config import BridgeConfig
-from sitl.bridge.loop import Bridge
-from sitl.records.truth import load_truth
+from aircraft import Unicycle
+from contract import envelope_for
+from sitl.bridge import Bridge, BridgeConfig
+from sitl.records import load_truth
 
 #: The message types each forged kind is sent as.
 TYPES = {

@@ -9,13 +9,12 @@ import numpy as np
 import pytest
 from scripted import change_speed, fly_scripted, roll_target
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.links import Direction, LinkLayer, LinkModel, LinkQuality, LinkSettings, parse_link_text
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
-from sitl.bridge.config import BridgeConfig
-from sitl.radio.radio import LinkCounts, Radio, Verdict
-from sitl.records.truth import ARRAY_FIELDS, load_truth
+from aircraft import Unicycle
+from contract import Direction, LinkLayer, LinkModel, LinkQuality, LinkSettings, envelope_for, parse_link_text
+from contract.wire import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, mavlink
+from sitl.bridge import BridgeConfig
+from sitl.radio import LinkCounts, Radio, Verdict
+from sitl.records import ARRAY_FIELDS, load_truth
 
 C172 = envelope_for("c172p")
 HZ = 20.0

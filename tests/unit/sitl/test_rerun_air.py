@@ -12,14 +12,12 @@ import pytest
 from circling_pair import FORWARD_M, RIGHT_M, SIDESLIP_RAD, SPEED_MPS, TURN_RPS, VIRTUAL, circle, pair_mission
 from constructed import vehicle_state
 
-from aircraft.vehicle import VehicleState
-from contract.envelope import FlownCommand
-from guidance.law.controller import LeaderFrame
-from guidance.mission.schema import WindSpec
+from aircraft import VehicleState
+from contract import FlownCommand
+from guidance.law import LeaderFrame
+from guidance.mission import WindSpec
 from sitl.mission import load_mission
-from sitl.viewer.logger import RerunLogger
-from sitl.viewer.output import RerunOutput
-from sitl.viewer.reading import read_recording
+from sitl.viewer import RerunLogger, RerunOutput, read_recording
 
 FLOAT32_RTOL = 2.0 ** -24
 

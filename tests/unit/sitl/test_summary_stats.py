@@ -19,19 +19,17 @@ import pytest
 from circling_pair import FORWARD_M, RIGHT_M, SIDESLIP_RAD, SPEED_MPS, TURN_RPS, VIRTUAL, circle, pair_mission
 from constructed import vehicle_state
 
-from aircraft.vehicle import VehicleState
-from contract.atmosphere import Gust, Turbulence
-from contract.envelope import FlownCommand
-from guidance.law.controller import LeaderFrame
-from guidance.mission.schema import MissionGust, WindSpec
+from aircraft import VehicleState
+from contract import FlownCommand, Gust, Turbulence
+from guidance.law import LeaderFrame
+from guidance.mission import MissionGust, WindSpec
 from sitl.mission import load_mission
-from sitl.records.truth import TruthRecorder, load_truth
-from sitl.runs.summary import WindSummary, summarize
-from sitl.runs.table import table
-from sitl.records.tracks import (
+from sitl.records import (
     GuidanceRecord,
     Track,
+    TruthRecorder,
     error_statistics,
+    load_truth,
     member_tracks,
     settled_start,
     target_distances,
@@ -39,6 +37,7 @@ from sitl.records.tracks import (
     wind_errors,
     wind_rms_error_mps,
 )
+from sitl.runs import WindSummary, summarize, table
 
 
 def calm_state(t, north_m, east_m, track_rad, yaw_rad, speed_mps, turn_rps) -> VehicleState:

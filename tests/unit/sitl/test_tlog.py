@@ -12,12 +12,11 @@ import pytest
 from pymavlink import mavutil
 from scripted import GUIDED, fly_scripted, roll_target, set_mode
 
-from aircraft.unicycle import Unicycle
-from contract.envelope import envelope_for
-from contract.wire.dialect import LOCKSTEP_COMPONENT_ID, encoder, mavlink
-from contract.wire.framing import pack
-from sitl.bridge.config import BridgeConfig
-from sitl.records.tlog import TlogWriter, tlog_timestamp_us
+from aircraft import Unicycle
+from contract import envelope_for
+from contract.wire import LOCKSTEP_COMPONENT_ID, encoder, mavlink, pack
+from sitl.bridge import BridgeConfig
+from sitl.records import TlogWriter, tlog_timestamp_us
 
 START_UNIX_S = 1_767_225_600.0
 MAVLOGDUMP = Path(sys.executable).with_name("mavlogdump.py")
