@@ -2,6 +2,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 MISSION ?= missions/circle_c172p.toml
+# Everything: the guidance alone is `pip install formation`, the simulator its `sim` extra.
+SIM := sim
 
 .PHONY: run test lint format bench clean
 
@@ -9,16 +11,16 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e .
+	$(BIN)/python -m pip install --quiet -e '.[$(SIM)]'
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plot,campaign]'
+	$(BIN)/python -m pip install --quiet -e '.[$(SIM),test,plot,campaign]'
 	touch $@ $(VENV)/.installed
 
 # mypy checks the tests too, so the linters need the test and plot extras beside them.
 $(VENV)/.installed-dev: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plot,dev,campaign]'
+	$(BIN)/python -m pip install --quiet -e '.[$(SIM),test,plot,dev,campaign]'
 	touch $@ $(VENV)/.installed-test $(VENV)/.installed
 
 run: $(VENV)/.installed
@@ -27,9 +29,11 @@ run: $(VENV)/.installed
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest
 
-# Both checkers run, so one pass shows every finding.
+# Every checker runs, so one pass shows every finding: ruff (PLC0415 included), mypy, and the
+# import contracts of pyproject.toml (docs/architecture.md).
 lint: $(VENV)/.installed-dev
-	status=0; $(BIN)/ruff check . || status=1; $(BIN)/mypy || status=1; exit $$status
+	status=0; $(BIN)/ruff check . || status=1; $(BIN)/mypy || status=1; \
+	$(BIN)/lint-imports --no-cache || status=1; exit $$status
 
 # Sorts imports only: the code is laid out by hand, not by a formatter.
 format: $(VENV)/.installed-dev
