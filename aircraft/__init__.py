@@ -7,14 +7,12 @@ airframe's envelope. Imports :mod:`contract` and the math of :mod:`guidance.law`
 
 from aircraft.autopilot_tuning import isa_density_ratio, speed_climb_gain, tuning_for, turbulence_floor_mps
 from aircraft.jsbsim_aircraft import JSBSimAircraft, TrimError
-from aircraft.jsbsim_loader import FT_M, jsbsim_root, new_fdm, trim_quietly
+from aircraft.jsbsim_loader import jsbsim_root, new_fdm, trim_quietly
 from aircraft.unicycle import DEFAULT_GLIDE_RATIO, Unicycle
-from aircraft.vehicle import MAX_SEED, FlownCommand, Vehicle, VehicleCommand, VehicleState, clamp_request, steps_for
+from aircraft.vehicle import MAX_SEED, Vehicle, VehicleCommand, VehicleState, clamp_request, steps_for
 
 __all__ = [
     "DEFAULT_GLIDE_RATIO",
-    "FT_M",
-    "FlownCommand",
     "JSBSimAircraft",
     "MAX_SEED",
     "TrimError",

@@ -36,11 +36,9 @@ import jsbsim  # after the variable above is set
 
 from aircraft.autopilot_tuning import AutopilotTuning
 from aircraft.autopilot_tuning import turbulence_margin_eas_mps as tuning_margin
-from contract import Envelope, Gust, Turbulence
+from contract import FT_M, KT_FPS, Envelope, Gust, Turbulence
 
-FT_M = 0.3048  # metres per foot
 MAX_AUTOPILOT_BANK_RAD = math.radians(60.0)  # whatever the envelope allows (load factor 2)
-KT_FPS = 1852.0 / 3600.0 / FT_M  # feet per second in a knot
 MILSPEC_TURBULENCE = 3  # atmosphere/turb-type: MIL-F-8785C / MIL-HDBK-1797 Dryden (FGWinds' ttMilspec)
 NO_TURBULENCE = 0  # ttNone
 LOCAL_GUST_FRAME = 3  # atmosphere/cosine-gust/frame: local NED (FGWinds' gfLocal)

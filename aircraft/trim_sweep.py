@@ -22,9 +22,8 @@ import sys
 from dataclasses import dataclass
 
 from aircraft.jsbsim_loader import new_fdm, trim_quietly
+from contract import FT_M, KT_MPS
 
-FT_M = 0.3048
-KT_MPS = 1852.0 / 3600.0
 REFERENCE_HOME_ALT_M = 488.0
 
 # Sweep grids per model: equivalent airspeeds (m/s) spanning stall to full throttle, and

@@ -22,7 +22,7 @@ from aircraft.vehicle import (
     clamp_request,
     steps_for,
 )
-from contract import UNBOUNDED_UNICYCLE, Envelope, Gust, Turbulence
+from contract import UNBOUNDED_UNICYCLE, Envelope, Gust, Turbulence, coordinated_bank_rad
 from guidance.law import unicycle_displacement, wrap_angle
 
 #: Glide ratio (distance flown per height lost) of an engine-out unicycle: the Cessna
@@ -199,7 +199,7 @@ class Unicycle:
         # A bank command is held as given; a turn rate is flown at its coordinated bank.
         if self._flown.bank_rad is not None:
             return self._flown.bank_rad
-        return math.atan(self._flown.airspeed_mps * self._flown.turn_rate_rps / 9.80665)
+        return coordinated_bank_rad(self._flown.airspeed_mps, self._flown.turn_rate_rps)
 
     def close(self) -> None:
         pass

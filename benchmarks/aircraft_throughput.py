@@ -25,7 +25,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from aircraft import FT_M, JSBSimAircraft, VehicleCommand, new_fdm, trim_quietly
+from aircraft import JSBSimAircraft, VehicleCommand, new_fdm, trim_quietly
+from contract import FT_M
 
 PHYSICS_HZ = 120.0
 GUIDANCE_HZ = 20.0

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
 
-from aircraft import Unicycle
+from aircraft import JSBSimAircraft, Unicycle
 from contract import envelope_for
 from contract.wire import mavlink
 from sitl.bridge import Bridge, BridgeConfig

@@ -31,7 +31,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from aircraft import FT_M, new_fdm, trim_quietly  # noqa: E402
+from aircraft import new_fdm, trim_quietly  # noqa: E402
+from contract import FT_M  # noqa: E402
 from sitl.mission import load_mission  # noqa: E402
 from sitl.runs import run_mission  # noqa: E402
 

@@ -10,16 +10,7 @@ without the simulator.
 
 from contract.atmosphere import Gust, Turbulence
 from contract.clock import LOCKSTEP_SPIN_S, Clock, tick_count
-from contract.envelope import (
-    GRAVITY_MPS2,
-    UNBOUNDED_UNICYCLE,
-    Envelope,
-    FlownCommand,
-    coordinated_turn_rate_rps,
-    envelope_for,
-    known_aircraft,
-    wingspan_m,
-)
+from contract.envelope import UNBOUNDED_UNICYCLE, Envelope, FlownCommand, envelope_for, known_aircraft, wingspan_m
 from contract.faults import (
     DEFAULT_FAULT_MODE,
     FAULT_MODES,
@@ -52,6 +43,7 @@ from contract.links import (
     LinkSettings,
     parse_link_text,
 )
+from contract.units import FT_M, GRAVITY_MPS2, KT_FPS, KT_MPS, coordinated_bank_rad, coordinated_turn_rate_rps
 
 __all__ = [
     "Clock",
@@ -61,12 +53,15 @@ __all__ = [
     "Direction",
     "Envelope",
     "FAULT_MODES",
+    "FT_M",
     "Fault",
     "FaultKind",
     "FlownCommand",
     "GRAVITY_MPS2",
     "Gust",
     "Home",
+    "KT_FPS",
+    "KT_MPS",
     "LOCKSTEP_SPIN_S",
     "LinkLayer",
     "LinkModel",
@@ -77,6 +72,7 @@ __all__ = [
     "UNBOUNDED_UNICYCLE",
     "WGS84_ECCENTRICITY_SQ",
     "WGS84_SEMI_MAJOR_AXIS_M",
+    "coordinated_bank_rad",
     "coordinated_turn_rate_rps",
     "degrees_e7",
     "ecef_to_geodetic",

@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
+from contract.units import FT_M, KT_FPS
+
 
 class Turbulence(StrEnum):
     """Turbulence intensity (MIL-F-8785C, sec. 3.7.2.1 and fig. 7)."""
@@ -42,18 +44,16 @@ class Turbulence(StrEnum):
         (fig. 7); linear between."""
         if self is Turbulence.NONE:
             return 0.0
-        h_ft = max(altitude_asl_m / _FT_M, 10.0)  # JSBSim clips the height at 10 ft
-        sigma_w_fps = 0.1 * self.wind_at_20ft_kt * _KT_FPS
+        h_ft = max(altitude_asl_m / FT_M, 10.0)  # JSBSim clips the height at 10 ft
+        sigma_w_fps = 0.1 * self.wind_at_20ft_kt * KT_FPS
         if h_ft <= 1000.0:
-            return sigma_w_fps / math.pow(0.177 + 0.000823 * h_ft, 0.4) * _FT_M
+            return sigma_w_fps / math.pow(0.177 + 0.000823 * h_ft, 0.4) * FT_M
         high_fps = _interpolate(h_ft, _POE_ALTITUDES_FT, _POE_SIGMA_FPS[self.exceedance_index])
         if h_ft <= 2000.0:
-            return (sigma_w_fps + (h_ft - 1000.0) / 1000.0 * (high_fps - sigma_w_fps)) * _FT_M
-        return high_fps * _FT_M
+            return (sigma_w_fps + (h_ft - 1000.0) / 1000.0 * (high_fps - sigma_w_fps)) * FT_M
+        return high_fps * FT_M
 
 
-_FT_M = 0.3048
-_KT_FPS = 1852.0 / 3600.0 / _FT_M
 # MIL-F-8785C fig. 7 as FGWinds.cpp tabulates it: sigma (ft/s) against altitude (ft), for
 # the exceedance rows the levels use.
 _POE_ALTITUDES_FT = (500.0, 1750.0, 3750.0, 7500.0, 15000.0, 25000.0, 35000.0, 45000.0, 55000.0, 65000.0,

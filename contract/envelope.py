@@ -12,8 +12,7 @@ from dataclasses import dataclass
 from functools import cache, cached_property
 from importlib import resources
 
-GRAVITY_MPS2 = 9.80665
-
+from contract.units import GRAVITY_MPS2, coordinated_bank_rad, coordinated_turn_rate_rps
 
 # Below a right angle by one float step: a coordinated turn needs |phi| < pi/2.
 _LEVEL_TURN_BANK_RAD = math.nextafter(math.pi / 2, 0.0)
@@ -63,7 +62,7 @@ class FlownCommand:
         """
         bank_rad = self.bank_rad
         if bank_rad is None:
-            bank_rad = math.atan(self.airspeed_mps * self.turn_rate_rps / GRAVITY_MPS2)
+            bank_rad = coordinated_bank_rad(self.airspeed_mps, self.turn_rate_rps)
         return (self.airspeed_mps, bank_rad, self.altitude_m)
 
 
@@ -165,16 +164,11 @@ class Envelope:
         phi_max = _LEVEL_TURN_BANK_RAD if self.max_bank_rad is None else self.max_bank_rad
         phi_flown = min(max(phi, -phi_max), phi_max)
         h_flown = min(max(h, self.min_altitude_m), self.max_altitude_m)
-        w_flown = coordinated_turn_rate_rps(phi_flown, v_flown)
+        w_flown = coordinated_turn_rate_rps(v_flown, phi_flown)
         return FlownCommand(
             v_flown, w_flown, h_flown, v_flown != v, False, h_flown != h, non_finite,
             bank_rad=phi_flown, bank_clamped=phi_flown != phi,
         )
-
-
-def coordinated_turn_rate_rps(bank_rad: float, airspeed_mps: float) -> float:
-    """Track rate of a level coordinated turn, g tan(bank) / v, rad/s (v in m/s)."""
-    return GRAVITY_MPS2 * math.tan(bank_rad) / max(airspeed_mps, 1e-9)
 
 
 UNBOUNDED_UNICYCLE = Envelope(stall_airspeed_mps=0.0, min_airspeed_mps=0.0, max_airspeed_mps=1e6)

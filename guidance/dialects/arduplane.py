@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from contract.wire import ROLL_ONLY_TYPE_MASK, Mode, framer, mavlink, pack
+from contract.wire import mode_name as arduplane_mode_name
 from guidance.dialects.seam import Packet, ParameterQuery, Setpoint, Target
 
 #: The stream group each message the guidance reads belongs to, for REQUEST_DATA_STREAM.
@@ -84,8 +85,8 @@ class ArduPlane:
         return custom_mode == Mode.GUIDED
 
     def mode_name(self, custom_mode: int) -> str:
-        modes = mavlink.enums["PLANE_MODE"]
-        return modes[custom_mode].name.removeprefix("PLANE_MODE_") if custom_mode in modes else f"mode {custom_mode}"
+        name = arduplane_mode_name(custom_mode)
+        return f"mode {custom_mode}" if name == str(custom_mode) else name
 
     def engage(self, mav: mavlink.MAVLink, target: Target, attempt: int) -> list[Packet]:
         data = _COMMAND_LONG.frame(

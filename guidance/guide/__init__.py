@@ -32,7 +32,7 @@ from guidance.guide.liveness import (
     Liveness,
 )
 from guidance.guide.recorder import UNSEEN_SOURCE, GuideRecorder, GuideResult
-from guidance.guide.telemetry import TRACK_RATE_WINDOW_S, AircraftTelemetry, WindObservation, WindSource, WindUsed
+from guidance.guide.telemetry import TRACK_RATE_WINDOW_S, AircraftTelemetry, WindObservation, WindUsed
 
 __all__ = [
     "AircraftOutput",
@@ -64,7 +64,6 @@ __all__ = [
     "Timing",
     "UNSEEN_SOURCE",
     "WindObservation",
-    "WindSource",
     "WindUsed",
     "open_link",
     "parse_link",

@@ -29,7 +29,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from contract import LOCKSTEP_SPIN_S, Clock
+from contract import LOCKSTEP_SPIN_S, Clock, coordinated_turn_rate_rps
 from contract.wire import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, GuidanceEnd, batch_packets, framer, mavlink
 from guidance.guide.autopilot import AutopilotSession, HandshakeError, Phase, Timing
 from guidance.guide.commands import AircraftOutput, AirspeedRule
@@ -41,7 +41,7 @@ from guidance.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, Ai
 from guidance.guide.watch import FormationWatch
 from guidance.law import FormationController, GuidanceCommand, Motion, RootHeadingHold, VirtualLeader
 from guidance.mission import UNICYCLE, Mission
-from guidance.motion import coordinated_turn_rate_rps, mean_wind
+from guidance.motion import mean_wind
 
 __all__ = ["GUIDANCE_COMPONENT_ID", "GUIDANCE_SYSTEM_ID", "GuidanceClient", "GuideRecorder", "GuideResult"]
 

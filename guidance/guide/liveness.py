@@ -32,9 +32,8 @@ from typing import Any
 
 from guidance.guide.autopilot import AutopilotSession
 from guidance.guide.telemetry import AircraftTelemetry
+from guidance.mission import PARENT_TIMEOUT_S
 
-#: [mission] parent_timeout_s's default, s: see the module's docstring.
-DEFAULT_PARENT_TIMEOUT_S = 2.0
 #: Throttle demand of a dead engine's aircraft trying to hold its altitude, % (VFR_HUD.throttle).
 ENGINE_OUT_THROTTLE_PCT = 95.0
 #: Climb rate below which an aircraft at full throttle is sinking, m/s (VFR_HUD.climb, up positive).
@@ -61,7 +60,7 @@ class Liveness:
     """Alive/lost per aircraft. parent_timeout_s: silence after which one is lost, s.
     altitudes_m: each aircraft's commanded altitude, m above home."""
 
-    def __init__(self, parent_timeout_s: float = DEFAULT_PARENT_TIMEOUT_S,
+    def __init__(self, parent_timeout_s: float = PARENT_TIMEOUT_S,
                  altitudes_m: dict[str, float] | None = None) -> None:
         if not (math.isfinite(parent_timeout_s) and parent_timeout_s > 0):
             raise ValueError(f"parent_timeout_s must be a positive time, s, got {parent_timeout_s!r}")

@@ -7,9 +7,20 @@ Imports :mod:`guidance.law`, :mod:`guidance.motion` and :mod:`contract`; never t
 
 from guidance.mission.checks import closest_slots, default_min_separation_m, separation_text, slot_poses
 from guidance.mission.links import with_command_line
-from guidance.mission.load import UNICYCLE, Mission, MissionError, VehicleSpec, load_mission, parse_mission
+from guidance.mission.load import load_mission, parse_mission
 from guidance.mission.reader import Reader, type_name
-from guidance.mission.schema import FAULT_KEYS, LINK_KEYS, MissionGust, Rates, SitlSettings, WindSpec
+from guidance.mission.schema import (
+    FAULT_KEYS,
+    LINK_KEYS,
+    UNICYCLE,
+    Mission,
+    MissionError,
+    MissionGust,
+    Rates,
+    SitlSettings,
+    VehicleSpec,
+    WindSpec,
+)
 from guidance.mission.tables import MAX_SEED, LeaderTable
 
 __all__ = [

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from contract import DEFAULT_HOME, Clock, Envelope, Fault, Gust, Home, LinkModel, Turbulence
+from contract.wire import GUIDED_TIMEOUT_S
 from guidance.law import (
     AirspeedBounds,
     Classification,
@@ -55,6 +56,10 @@ from guidance.law import (
     airspeed_bounds,
 )
 from guidance.motion import WindSource
+
+#: [mission] parent_timeout_s's default, s: telemetry silence after which an aircraft is
+#: lost (docs/leader-loss.md).
+PARENT_TIMEOUT_S = 2.0
 
 UNICYCLE = "unicycle"
 #: The ArduPlane flight modes an aircraft may start in (the bridge flies these).
@@ -71,7 +76,6 @@ GUIDANCE_KEYS = {"wind_source"}
 WIND_KEYS = {"north_mps", "east_mps", "turbulence", "seed", "independent_turbulence", "gusts"}
 GUST_KEYS = {"start_s", "duration_s", "north_mps", "east_mps", "down_mps", "ramp_s", "vehicles"}
 HOME_KEYS = {"lat_deg", "lon_deg", "alt_m"}
-SITL_KEYS = {"bind", "outputs", "failsafe_timeout_s"}
 LINK_DIRECTION_KEYS = {"loss", "latency_s", "jitter_s"}
 LINK_VEHICLE_KEYS = LINK_DIRECTION_KEYS | {"uplink", "downlink"}
 LINK_KEYS = LINK_VEHICLE_KEYS | {"seed", "vehicles"}
@@ -135,7 +139,7 @@ class SitlSettings:
     bind_host: str = "127.0.0.1"
     bind_port: int = 14560
     outputs: tuple[tuple[str, int], ...] = ()
-    failsafe_timeout_s: float = 1.0
+    failsafe_timeout_s: float = GUIDED_TIMEOUT_S
     signing_key_file: str | None = None
 
 
@@ -193,7 +197,7 @@ class MissionTable:
     clock: Clock = Clock.LOCKSTEP
     speedup: float = 1.0
     min_separation_m: float | None = None
-    parent_timeout_s: float = 2.0
+    parent_timeout_s: float = PARENT_TIMEOUT_S
 
 
 @dataclass(frozen=True)
@@ -228,7 +232,7 @@ class Mission:
     extras: dict[str, Any] = field(default_factory=dict)
     link: LinkModel = field(default_factory=LinkModel)
     faults: tuple[Fault, ...] = ()
-    parent_timeout_s: float = 2.0
+    parent_timeout_s: float = PARENT_TIMEOUT_S
     successor: str | None = None
     wind_source: WindSource = WindSource.AUTO
 

@@ -4,13 +4,7 @@ forward to when a command acts, and the bank angle that flies a turn rate. Pure;
 only :mod:`guidance.law`.
 """
 
-from guidance.motion.bank import (
-    GRAVITY_MPS2,
-    TurnEfficiency,
-    bank_command,
-    coordinated_bank_rad,
-    coordinated_turn_rate_rps,
-)
+from guidance.motion.bank import TurnEfficiency, bank_command
 from guidance.motion.prediction import predict_motion
 from guidance.motion.track import TrackRateEstimator
 from guidance.motion.wind import (
@@ -28,7 +22,6 @@ from guidance.motion.wind import (
 __all__ = [
     "ARDUPILOT_WIND_JUMP_MPS",
     "ARDUPILOT_WIND_TIME_CONSTANT_S",
-    "GRAVITY_MPS2",
     "GUST_BIAS_TIME_CONSTANT_S",
     "GustWind",
     "TrackRateEstimator",
@@ -37,8 +30,6 @@ __all__ = [
     "WindSource",
     "air_track_rad",
     "bank_command",
-    "coordinated_bank_rad",
-    "coordinated_turn_rate_rps",
     "mean_wind",
     "predict_motion",
     "wind_from_message",

@@ -19,8 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-#: Standard gravity, m/s^2 (the value contract/envelope.py flies the coordinated turn with).
-GRAVITY_MPS2 = 9.80665
+from contract import coordinated_bank_rad, coordinated_turn_rate_rps
 
 
 @dataclass(frozen=True)
@@ -30,13 +29,6 @@ class BankCommand:
 
     bank_rad: float
     clamped: bool
-
-
-def coordinated_bank_rad(airspeed_mps: float, turn_rate_rps: float, efficiency: float = 1.0) -> float:
-    """phi = atan(v omega / (kappa g)), rad: the bank that turns at ``turn_rate_rps`` (rad/s)
-    at ``airspeed_mps`` (true airspeed, m/s) in a level turn; kappa = ``efficiency`` is 1
-    for the ideal coordinated turn (see :class:`TurnEfficiency`)."""
-    return math.atan(airspeed_mps * turn_rate_rps / (efficiency * GRAVITY_MPS2))
 
 
 def bank_command(
@@ -52,11 +44,6 @@ def bank_command(
     if roll_limit_rad is not None and abs(bank_rad) > roll_limit_rad:
         return BankCommand(math.copysign(roll_limit_rad, bank_rad), True)
     return BankCommand(bank_rad, False)
-
-
-def coordinated_turn_rate_rps(airspeed_mps: float, bank_rad: float) -> float:
-    """omega = g tan(phi) / v, rad/s: the turn rate a bank of ``bank_rad`` flies at ``airspeed_mps``."""
-    return GRAVITY_MPS2 * math.tan(bank_rad) / airspeed_mps
 
 
 class TurnEfficiency:

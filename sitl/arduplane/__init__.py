@@ -10,7 +10,7 @@ from sitl.arduplane.autopilot import Autopilot, stall_prevention_limit_rad
 from sitl.arduplane.commands import Command, change_mode
 from sitl.arduplane.failsafe import Change, FailsafeMonitor
 from sitl.arduplane.housekeeping import PARAMETER_TYPES, QUIET_TYPES, mission_count, parameter_replies
-from sitl.arduplane.navigation import loiter_radius_m, wrap_angle
+from sitl.arduplane.navigation import loiter_radius_m
 from sitl.arduplane.parameters import INT16, Parameters, ParamSpec, arduplane_parameters
 from sitl.arduplane.streams import STREAMS, TelemetrySchedule, resolve_rates_hz, stream_group
 from sitl.arduplane.system import HostedSystem, clamp_text
@@ -58,5 +58,4 @@ __all__ = [
     "stall_prevention_limit_rad",
     "statustext",
     "stream_group",
-    "wrap_angle",
 ]

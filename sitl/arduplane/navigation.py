@@ -27,7 +27,8 @@ import math
 from dataclasses import dataclass
 
 from aircraft import VehicleState
-from contract import GRAVITY_MPS2
+from contract import GRAVITY_MPS2, coordinated_bank_rad
+from guidance.law import wrap_angle
 
 #: NAVL1_PERIOD's default, s: the course loop's time constant is this over 2 pi.
 L1_PERIOD_S = 17.0
@@ -38,12 +39,6 @@ APPROACH_GAIN = 1.0
 _NEAR_CENTRE_M = 0.1
 _SLOW_MPS = 0.1
 _COURSE_TIME_CONSTANT_S = L1_PERIOD_S / (2.0 * math.pi)
-
-
-def wrap_angle(angle_rad: float) -> float:
-    """``angle_rad`` wrapped into (-pi, pi]."""
-    wrapped = math.remainder(angle_rad, 2.0 * math.pi)
-    return math.pi if wrapped == -math.pi else wrapped
 
 
 @dataclass(frozen=True)
@@ -90,7 +85,7 @@ def loiter(state: VehicleState, centre_ne_m: tuple[float, float], radius_m: floa
     feed_forward = direction * speed * radius_m / max(distance_m, radius_m / 2) ** 2
     turn_rps = feed_forward + wrap_angle(desired - course) / _COURSE_TIME_CONSTANT_S
     # the course turns at the ground path's lateral acceleration v_g omega, as L1 reckons it
-    bank = math.atan(max(speed, state.airspeed_mps if speed < _SLOW_MPS else 0.0) * turn_rps / GRAVITY_MPS2)
+    bank = coordinated_bank_rad(max(speed, state.airspeed_mps if speed < _SLOW_MPS else 0.0), turn_rps)
     return NavOutput(bank, desired, wrap_angle(outward + math.pi), distance_m, error_m)
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from aircraft import FlownCommand, Vehicle, VehicleCommand, VehicleState
-from contract import Home
+from aircraft import Vehicle, VehicleCommand, VehicleState
+from contract import FlownCommand, Home
 from contract.wire import Mode, encoder, mavlink, system_id_of
 from sitl.arduplane.autopilot import Autopilot
 from sitl.arduplane.parameters import Parameters, arduplane_parameters

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from aircraft import Vehicle
 from contract import DEFAULT_HOME, Clock, Fault, Home, LinkModel, tick_count
-from contract.wire import mode_named
+from contract.wire import GUIDED_TIMEOUT_S, mode_named
 from sitl.arduplane import resolve_rates_hz
 from sitl.records import check_record_names
 
@@ -53,7 +53,7 @@ class BridgeConfig:
     bind_host: str = "127.0.0.1"
     bind_port: int = 14560
     outputs: tuple[tuple[str, int], ...] = ()
-    failsafe_timeout_s: float = 3.0
+    failsafe_timeout_s: float = GUIDED_TIMEOUT_S
     lockstep_timeout_s: float = 1.0
     startup_timeout_s: float = 30.0
     home_lat_deg: float = DEFAULT_HOME.lat_deg

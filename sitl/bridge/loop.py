@@ -80,7 +80,7 @@ def display_request(request: VehicleCommand) -> VehicleCommand:
     """``request`` as observers see it: a bank command with its coordinated turn rate."""
     if request.bank_rad is None:
         return request
-    return replace(request, turn_rate_rps=coordinated_turn_rate_rps(request.bank_rad, request.airspeed_mps))
+    return replace(request, turn_rate_rps=coordinated_turn_rate_rps(request.airspeed_mps, request.bank_rad))
 
 
 class Bridge:

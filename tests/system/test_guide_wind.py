@@ -15,12 +15,11 @@ from guidance.guide import (
     AircraftTelemetry,
     GuideRecorder,
     WindObservation,
-    WindSource,
     WindUsed,
     plan_connections,
 )
 from guidance.law import wrap_angle
-from guidance.motion import GUST_BIAS_TIME_CONSTANT_S, air_track_rad
+from guidance.motion import GUST_BIAS_TIME_CONSTANT_S, WindSource, air_track_rad
 from sitl.inprocess import motion_of
 from sitl.mission import load_mission
 

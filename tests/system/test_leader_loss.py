@@ -17,7 +17,6 @@ from mission_tables import BASE
 
 from contract.wire import Mode
 from guidance.guide import (
-    DEFAULT_PARENT_TIMEOUT_S,
     ENGINE_OUT_DEFICIT_M,
     ENGINE_OUT_HOLD_S,
     ENGINE_OUT_SINK_MPS,
@@ -26,7 +25,7 @@ from guidance.guide import (
     Liveness,
     Phase,
 )
-from guidance.mission import MissionError
+from guidance.mission import PARENT_TIMEOUT_S, MissionError
 from sitl.mission import load_mission, parse_mission
 from sitl.records import effective_distances, load_guidance_record, load_truth, member_tracks, relative_positions
 from sitl.runs import summarize
@@ -72,8 +71,8 @@ def test_silence_beyond_the_timeout_loses_an_aircraft_and_fresh_telemetry_brings
         _heard(live, "a", 0.1 * k)
         assert live.lost_reason("a", 0.1 * k, session, telemetry) is None
     last_s = 2.0
-    assert live.lost_reason("a", last_s + DEFAULT_PARENT_TIMEOUT_S, session, telemetry) is None  # at the timeout
-    assert live.lost_reason("a", last_s + DEFAULT_PARENT_TIMEOUT_S + 0.1, session, telemetry) == "no telemetry for 2 s"
+    assert live.lost_reason("a", last_s + PARENT_TIMEOUT_S, session, telemetry) is None  # at the timeout
+    assert live.lost_reason("a", last_s + PARENT_TIMEOUT_S + 0.1, session, telemetry) == "no telemetry for 2 s"
     assert live.lost() == {"a"}
     # a repeat of an old sample (a replayed datagram) is not fresh telemetry
     live.heard("a", SimpleNamespace(time_boot_ms=2000), 4.2)
@@ -142,7 +141,7 @@ def _mission(mutate):
 
 def test_parent_timeout_and_successor_are_read_and_default():
     plain = _mission(lambda d: None)
-    assert plain.parent_timeout_s == DEFAULT_PARENT_TIMEOUT_S and plain.successor is None
+    assert plain.parent_timeout_s == PARENT_TIMEOUT_S and plain.successor is None
     m = _mission(lambda d: (d["mission"].update(parent_timeout_s=3.5), d["leader"].update(successor="w1")))
     assert m.parent_timeout_s == 3.5 and m.successor == "w1"
 

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from constructed import vehicle_state
 
-from aircraft import FlownCommand, VehicleCommand, VehicleState
+from aircraft import VehicleCommand, VehicleState
+from contract import FlownCommand
 from guidance.mission import Mission
 from sitl.mission import load_mission
 from sitl.records import Truth, load_truth

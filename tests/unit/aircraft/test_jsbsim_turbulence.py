@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from aircraft import FT_M, JSBSimAircraft, VehicleCommand, tuning_for, turbulence_floor_mps
-from contract import DEFAULT_HOME, Gust, Turbulence, envelope_for
+from aircraft import JSBSimAircraft, VehicleCommand, tuning_for, turbulence_floor_mps
+from contract import DEFAULT_HOME, FT_M, Gust, Turbulence, envelope_for
 
 pytestmark = pytest.mark.jsbsim
 

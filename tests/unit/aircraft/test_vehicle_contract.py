@@ -13,8 +13,8 @@ import math
 
 import pytest
 
-from aircraft import FlownCommand, JSBSimAircraft, Unicycle, Vehicle, VehicleCommand, VehicleState, steps_for
-from contract import envelope_for
+from aircraft import JSBSimAircraft, Unicycle, Vehicle, VehicleCommand, VehicleState, steps_for
+from contract import FlownCommand, envelope_for
 
 AIRSPEED_MPS = 45.0
 ALTITUDE_M = 300.0

@@ -8,10 +8,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from contract import GRAVITY_MPS2, coordinated_bank_rad, coordinated_turn_rate_rps
 from contract import GRAVITY_MPS2 as AIRCRAFT_GRAVITY
 from contract.wire import ROLL_ONLY_TYPE_MASK
 from guidance.dialects import roll_quaternion
-from guidance.motion import GRAVITY_MPS2, bank_command, coordinated_bank_rad, coordinated_turn_rate_rps
+from guidance.motion import bank_command
 
 
 def test_the_bank_and_the_simulators_coordinated_turn_share_one_gravity():

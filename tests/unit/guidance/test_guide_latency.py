@@ -9,7 +9,7 @@ import pytest
 
 from aircraft import Unicycle, VehicleCommand
 from contract.wire import mavlink
-from guidance.guide import DELAY_BOUND_S, STALE_S, AircraftTelemetry, GuideResult, LatencyCompensation, WindSource
+from guidance.guide import DELAY_BOUND_S, STALE_S, AircraftTelemetry, GuideResult, LatencyCompensation
 from guidance.law import (
     FormationController,
     FormationSpec,
@@ -24,7 +24,7 @@ from guidance.law import (
     TrackerGains,
     follower_target,
 )
-from guidance.motion import predict_motion
+from guidance.motion import WindSource, predict_motion
 from sitl.inprocess import motion_of
 
 V_MPS, W_RPS = 45.0, 0.0785

@@ -5,7 +5,8 @@ import math
 
 import pytest
 
-from guidance.motion import GRAVITY_MPS2, TurnEfficiency, bank_command, coordinated_turn_rate_rps
+from contract import GRAVITY_MPS2, coordinated_turn_rate_rps
+from guidance.motion import TurnEfficiency, bank_command
 
 
 def feed(efficiency: TurnEfficiency, kappa: float, seconds: float, dt: float = 0.1, bank_rad: float = 0.35,

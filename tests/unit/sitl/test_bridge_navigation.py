@@ -11,8 +11,9 @@ from scripted import fly_scripted
 from aircraft import JSBSimAircraft, Unicycle
 from contract import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, envelope_for
 from contract.wire import Mode
+from guidance.law import wrap_angle
 from guidance.mission import MissionError
-from sitl.arduplane import HostedSystem, loiter_radius_m, resolve_rates_hz, stall_prevention_limit_rad, wrap_angle
+from sitl.arduplane import HostedSystem, loiter_radius_m, resolve_rates_hz, stall_prevention_limit_rad
 from sitl.bridge import BridgeConfig
 from sitl.mission import load_mission
 from sitl.records import load_truth

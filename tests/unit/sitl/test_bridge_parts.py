@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from aircraft import FlownCommand, Unicycle, VehicleCommand
-from contract import UNBOUNDED_UNICYCLE
+from aircraft import Unicycle, VehicleCommand
+from contract import UNBOUNDED_UNICYCLE, FlownCommand
 from contract.wire import Mode, batch_packets, decode_datagram, encoder, mavlink
 from sitl.arduplane import (
     STREAMS,
