@@ -3,7 +3,15 @@ ArduPlane's mode numbers and roll-only attitude target, fast framing and decodin
 signing, UDP links and an in-memory datagram pipe. Knows nothing of vehicles or of the law.
 """
 
-from contract.wire.arduplane import FLOWN_BASE_MODE, ROLL_ONLY_TYPE_MASK, Mode, mode_name, mode_named, refusal
+from contract.wire.arduplane import (
+    FLOWN_BASE_MODE,
+    GUIDED_TIMEOUT_S,
+    ROLL_ONLY_TYPE_MASK,
+    Mode,
+    mode_name,
+    mode_named,
+    refusal,
+)
 from contract.wire.dialect import (
     AUTOPILOT_COMPONENT,
     LOCKSTEP_COMPONENT_ID,
@@ -42,6 +50,7 @@ __all__ = [
     "FLOWN_BASE_MODE",
     "Framer",
     "GUIDANCE_ADDRESS",
+    "GUIDED_TIMEOUT_S",
     "GuidanceEnd",
     "KeyFileError",
     "LOCKSTEP_COMPONENT_ID",

@@ -24,7 +24,6 @@ from guidance.guide.links import (
     split_named,
 )
 from guidance.guide.liveness import (
-    DEFAULT_PARENT_TIMEOUT_S,
     ENGINE_OUT_DEFICIT_M,
     ENGINE_OUT_HOLD_S,
     ENGINE_OUT_SINK_MPS,
@@ -41,7 +40,6 @@ __all__ = [
     "AirspeedSender",
     "COULD_NOT_FLY_EXIT_CODE",
     "ConnectPlan",
-    "DEFAULT_PARENT_TIMEOUT_S",
     "DELAY_BOUND_S",
     "ENGINE_OUT_DEFICIT_M",
     "ENGINE_OUT_HOLD_S",

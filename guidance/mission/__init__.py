@@ -12,6 +12,7 @@ from guidance.mission.reader import Reader, type_name
 from guidance.mission.schema import (
     FAULT_KEYS,
     LINK_KEYS,
+    PARENT_TIMEOUT_S,
     UNICYCLE,
     Mission,
     MissionError,
@@ -31,6 +32,7 @@ __all__ = [
     "Mission",
     "MissionError",
     "MissionGust",
+    "PARENT_TIMEOUT_S",
     "Rates",
     "Reader",
     "SitlSettings",
