@@ -83,6 +83,16 @@ def _check_air_and_link(r: Reader, header: MissionTable, wind: WindSpec, fleet: 
     check_faults(r, faults, flown, header.duration_s)
 
 
+def _check_formation(r: Reader, formation: FormationSpec, fleet: VehicleTables, wind: WindSpec, case: WindCase,
+                     home_alt_m: float, turbulence_floor_mps: AirspeedFloor | None) -> Classification | None:
+    """The formation's class once it flies in every envelope (and, given the simulator's
+    ``turbulence_floor_mps``, above its autopilot's floor in turbulence); None if it cannot."""
+    classification = check_formation(r, formation, fleet, case)
+    if classification is not None and turbulence_floor_mps is not None:
+        check_turbulence_floor(r, formation, fleet, wind, case, home_alt_m, turbulence_floor_mps)
+    return classification
+
+
 def parse_mission(data: dict, path: str = "<mission>", turbulence_floor_mps: AirspeedFloor | None = None) -> Mission:
     """Validate a mission already parsed from TOML; ``path`` names it in messages;
     ``turbulence_floor_mps`` as for :func:`load_mission`."""
@@ -110,10 +120,8 @@ def parse_mission(data: dict, path: str = "<mission>", turbulence_floor_mps: Air
     classification: Classification | None = None
     if tree is not None and leader.profile is not None and gains is not None:
         formation = FormationSpec(tree, leader.profile, gains, fleet.altitudes_m)
-        classification = check_formation(r, formation, fleet, WindCase(wind_mps, ground_root))
-        if classification is not None and turbulence_floor_mps is not None:
-            check_turbulence_floor(r, formation, fleet, wind, WindCase(wind_mps, ground_root), home.alt_m,
-                                   turbulence_floor_mps)
+        classification = _check_formation(r, formation, fleet, wind, WindCase(wind_mps, ground_root), home.alt_m,
+                                          turbulence_floor_mps)
     separation_m = default_min_separation_m(fleet.specs) if header.min_separation_m is None else header.min_separation_m
     # NaN: a wrong value, already reported
     if formation is not None and classification is not None and math.isfinite(separation_m):

@@ -157,6 +157,39 @@ def _bridge_flags(
     return flags + (["--link", link] if link is not None else [])
 
 
+def _fly_processes(mission: Mission, out_dir: Path, port: int, bridge_args: list[str], guide_args: list[str],
+                   progress: Callable[[float, float], None] | None) -> tuple[int, int]:
+    """Start the bridge, then the guidance on the port it bound, and wait for both: their
+    exit codes. Each writes its stderr into the run folder; both are killed if this fails."""
+    env = {**os.environ, "PYTHONUNBUFFERED": os.environ.get("PYTHONUNBUFFERED", "1")}
+    port_file, progress_file = out_dir / "bridge.port", out_dir / PROGRESS_NAME
+    processes: list[subprocess.Popen[bytes]] = []
+    with contextlib.ExitStack() as logs:  # the processes' stderr files, closed however the run ends
+        bridge_log = logs.enter_context((out_dir / "bridge.log").open("w"))
+        guide_log = logs.enter_context((out_dir / "guidance.log").open("w"))
+        try:
+            bridge = subprocess.Popen(
+                _command("sitl", mission.path, "--out", str(out_dir), "--bind", f"127.0.0.1:{port}",
+                         "--port-file", str(port_file), *bridge_args),
+                stdout=subprocess.DEVNULL, stderr=bridge_log, env=env,
+            )
+            processes.append(bridge)
+            bound = _bound_port(bridge, port_file, out_dir / "bridge.log")
+            guide = subprocess.Popen(
+                _command("guide", mission.path, "--connect", f"udpout:127.0.0.1:{bound}", "--out", str(out_dir),
+                         "--port-file", str(out_dir / GUIDANCE_PORT_NAME), *guide_args),
+                stdout=subprocess.DEVNULL, stderr=guide_log, env=env,
+            )
+            processes.append(guide)
+            return _wait_for_both(bridge, guide, progress, progress_file)
+        except BaseException:
+            for process in processes:
+                if process.poll() is None:
+                    process.kill()
+                    process.wait()
+            raise
+
+
 def run_mission(
     mission: Mission,
     out_dir: Path,
@@ -182,38 +215,13 @@ def run_mission(
     with (sim_time_s, bridge_wall_s) while the run goes on (see :class:`ProgressBar`).
     """
     prepare_folder(mission, out_dir)
-    port_file, progress_file = out_dir / "bridge.port", out_dir / PROGRESS_NAME
+    progress_file = out_dir / PROGRESS_NAME
     signing_args = _key_args(mission, out_dir, signing_key_file)
     bridge_args = [*_bridge_flags(out_dir, rerun, progress_file if progress is not None else None, mutes, link,
                                   faults), *signing_args, *extra_bridge_args]
-    env = {**os.environ, "PYTHONUNBUFFERED": os.environ.get("PYTHONUNBUFFERED", "1")}
+    guide_args = [*(() if wind_source is None else ("--wind-source", wind_source)), *signing_args]
     wall_start = time.perf_counter()
-    processes: list[subprocess.Popen[bytes]] = []
-    with contextlib.ExitStack() as logs:  # the processes' stderr files, closed however the run ends
-        bridge_log = logs.enter_context((out_dir / "bridge.log").open("w"))
-        guide_log = logs.enter_context((out_dir / "guidance.log").open("w"))
-        try:
-            bridge = subprocess.Popen(
-                _command("sitl", mission.path, "--out", str(out_dir), "--bind", f"127.0.0.1:{port}",
-                         "--port-file", str(port_file), *bridge_args),
-                stdout=subprocess.DEVNULL, stderr=bridge_log, env=env,
-            )
-            processes.append(bridge)
-            bound = _bound_port(bridge, port_file, out_dir / "bridge.log")
-            guide = subprocess.Popen(
-                _command("guide", mission.path, "--connect", f"udpout:127.0.0.1:{bound}", "--out", str(out_dir),
-                         "--port-file", str(out_dir / GUIDANCE_PORT_NAME),
-                         *(() if wind_source is None else ("--wind-source", wind_source)), *signing_args),
-                stdout=subprocess.DEVNULL, stderr=guide_log, env=env,
-            )
-            processes.append(guide)
-            bridge_rc, guide_rc = _wait_for_both(bridge, guide, progress, progress_file)
-        except BaseException:
-            for process in processes:
-                if process.poll() is None:
-                    process.kill()
-                    process.wait()
-            raise
+    bridge_rc, guide_rc = _fly_processes(mission, out_dir, port, bridge_args, guide_args, progress)
     wall_time_s = time.perf_counter() - wall_start
     check_exits(bridge_rc, guide_rc, out_dir)
     report = summarize(mission, out_dir, wall_time_s=wall_time_s, processes=Processes(bridge_rc, guide_rc))
