@@ -13,8 +13,8 @@ from aircraft.vehicle import MAX_SEED, Vehicle, VehicleCommand, VehicleState, cl
 
 __all__ = [
     "DEFAULT_GLIDE_RATIO",
-    "JSBSimAircraft",
     "MAX_SEED",
+    "JSBSimAircraft",
     "TrimError",
     "Unicycle",
     "Vehicle",

@@ -23,7 +23,6 @@ from typing import TYPE_CHECKING
 
 from aircraft.autopilot_tuning import speed_climb_gain, tuning_for
 from aircraft.jsbsim_loader import (
-    FT_M,
     STATE_PROPERTIES,
     configure_autopilot,
     engage_autopilot,
@@ -44,7 +43,7 @@ from aircraft.vehicle import (
     clamp_request,
     steps_for,
 )
-from contract import DEFAULT_HOME, Envelope, Gust, LocalFrame, Turbulence, coordinated_turn_rate_rps, envelope_for
+from contract import DEFAULT_HOME, FT_M, Envelope, Gust, LocalFrame, Turbulence, coordinated_turn_rate_rps, envelope_for
 from guidance.law import wrap_angle
 
 if TYPE_CHECKING:

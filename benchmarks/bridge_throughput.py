@@ -23,12 +23,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
-
 from aircraft import JSBSimAircraft, Unicycle
 from contract import envelope_for
 from contract.wire import mavlink
 from sitl.bridge import Bridge, BridgeConfig
+
+# The scripted client is test support code (tests/support), shared with these benchmarks.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "support"))
+
+from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
 
 N_VEHICLES = 3
 GUIDANCE_HZ = 20.0

@@ -25,7 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from contract import FaultKind
+from contract import FaultKind  # noqa: E402
 from sitl.mission import load_mission  # noqa: E402
 from sitl.runs import run_mission  # noqa: E402
 

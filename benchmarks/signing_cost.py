@@ -16,17 +16,22 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from functools import partial
+from pathlib import Path
 from typing import Any
-
-from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
 
 from aircraft import Unicycle
 from contract import envelope_for
 from contract.wire import Signer, Verifier, encoder, key_from_passphrase, mavlink, pack, wall_stamp
 from sitl.bridge import Bridge, BridgeConfig
+
+# The scripted client is test support code (tests/support), shared with these benchmarks.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "support"))
+
+from scripted import GUIDED, ClientView, ScriptedClient, change_speed, roll_target, set_mode
 
 KEY = key_from_passphrase("benchmark-passphrase")
 BATCH = 2000

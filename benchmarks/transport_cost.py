@@ -31,7 +31,7 @@ from guidance.mission import Mission  # noqa: E402
 from sitl.mission import load_mission  # noqa: E402
 from sitl.runs import (  # noqa: E402
     run_mission,
-    run_mission_in_process,  # noqa: E402
+    run_mission_in_process,
     write_fresh_key,
 )
 

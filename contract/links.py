@@ -61,7 +61,8 @@ class LinkLayer:
 
     def direction(self, direction: Direction) -> LinkSettings:
         """This layer's settings for ``direction``: the direction's over both."""
-        return getattr(self, direction.value).over(self.both)
+        own: LinkSettings = getattr(self, direction.value)
+        return own.over(self.both)
 
 
 @dataclass(frozen=True)

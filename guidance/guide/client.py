@@ -37,11 +37,11 @@ from guidance.guide.flown import FlownAircraft, GuideClock
 from guidance.guide.latency import LatencyCompensation
 from guidance.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_link, plan_connections, wait_any
 from guidance.guide.recorder import GuideRecorder, GuideResult, tally
-from guidance.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, AircraftTelemetry, WindSource
+from guidance.guide.telemetry import OPTIONAL_STREAMS, STREAMS, WIND_FRESH_S, AircraftTelemetry
 from guidance.guide.watch import FormationWatch
 from guidance.law import FormationController, GuidanceCommand, Motion, RootHeadingHold, VirtualLeader
 from guidance.mission import UNICYCLE, Mission
-from guidance.motion import mean_wind
+from guidance.motion import WindSource, mean_wind
 
 __all__ = ["GUIDANCE_COMPONENT_ID", "GUIDANCE_SYSTEM_ID", "GuidanceClient", "GuideRecorder", "GuideResult"]
 

@@ -66,6 +66,9 @@ from guidance.law.tracker import Target, TrackerGains, lyapunov, track
 from guidance.law.tree import FormationTree, Link, Member, TreeError, tree_problems
 
 __all__ = [
+    "IDENTITY",
+    "PROFILE",
+    "REJOIN_HOLD_S",
     "AirspeedBounds",
     "Classification",
     "Event",
@@ -74,17 +77,14 @@ __all__ = [
     "FormationTree",
     "FormationType",
     "GuidanceCommand",
-    "IDENTITY",
     "LeaderFrame",
     "LeaderProfile",
     "Link",
     "Member",
     "Motion",
     "Offset",
-    "PROFILE",
     "Pose",
     "ProfileSample",
-    "REJOIN_HOLD_S",
     "RateEstimator",
     "Reparenter",
     "RootHeadingHold",

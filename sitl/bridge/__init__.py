@@ -25,16 +25,16 @@ from sitl.bridge.loop import Bridge, display_request
 from sitl.bridge.observers import Observers, TickObserver
 
 __all__ = [
+    "FREE_RUN_AFTER_TIMEOUTS",
+    "LATE_DRAIN_LIMIT",
+    "POLL_S",
     "Bridge",
     "BridgeConfig",
     "ControlOwnership",
-    "FREE_RUN_AFTER_TIMEOUTS",
     "FaultSchedule",
     "Heard",
-    "LATE_DRAIN_LIMIT",
     "LockstepClock",
     "Observers",
-    "POLL_S",
     "RealtimeClock",
     "TickObserver",
     "Timeout",

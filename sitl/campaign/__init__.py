@@ -1,6 +1,6 @@
 """Campaigns: many variants of one mission, each a run, flown as Ray tasks
-(docs/campaigns.md). Ray and pyarrow (the ``campaign`` extra) are imported by
-:mod:`sitl.campaign.ray_cluster` and :mod:`sitl.campaign.parquet` alone.
+(docs/campaigns.md). Ray and pyarrow (the ``campaign`` extra) are loaded by
+:mod:`sitl.campaign.ray_cluster` (when a campaign starts) and :mod:`sitl.campaign.parquet` alone.
 """
 
 from sitl.campaign.progress import LOG_INTERVAL_S, CampaignProgress, duration_text
@@ -22,13 +22,13 @@ from sitl.campaign.toml_out import dumps, write
 
 __all__ = [
     "CAMPAIGN_RECORD",
-    "Campaign",
-    "CampaignProgress",
     "FIGURES",
     "LOG_INTERVAL_S",
     "RESULTS_CSV",
     "ROW_NAME",
     "TRANSPORTS",
+    "Campaign",
+    "CampaignProgress",
     "columns",
     "dumps",
     "duration_text",

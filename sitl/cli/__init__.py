@@ -27,8 +27,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "guide": ("guidance.command", "run the formation guidance against a MAVLink endpoint"),
     "run": ("sitl.cli.run", "fly a mission: bridge + guidance over MAVLink, tlogs and summary.json"),
     "plot": ("sitl.cli.plot", "write PNG figures of a run or campaign folder (needs the 'plot' extra)"),
-    "campaign": ("sitl.campaign.command", "fly every variant of a campaign file on Ray (needs the 'campaign' "
-                 "extra): results.csv and results.parquet"),
+    "campaign": ("sitl.campaign.command", ("fly every variant of a campaign file on Ray (needs the 'campaign' "
+                                           "extra): results.csv and results.parquet")),
 }
 _DESCRIPTION = ("Fixed-wing formation guidance over MAVLink: the SE(2) forward-motion tracker, "
                 "adjoint orbits and tree formations, flown against JSBSim or ideal unicycles.")

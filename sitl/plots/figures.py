@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+plt: Any
 try:
     import matplotlib
 

@@ -1,7 +1,7 @@
 """Rerun: the logger that streams a run (a bridge observer), its per-tick store, where the
 recording goes and the viewer process, how it looks and its default blueprint, and reading
-an .rrd back (documented user API, docs/rerun.md). rerun-sdk is imported by
-:mod:`sitl.viewer.sdk` alone.
+an .rrd back (documented user API, docs/rerun.md). rerun-sdk is loaded by
+:mod:`sitl.viewer.sdk` alone, when first used.
 """
 
 from sitl.viewer.logger import RerunLogger

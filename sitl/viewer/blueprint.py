@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 from guidance.mission import Mission
-from sitl.viewer.sdk import rr, rrb
+from sitl.viewer.sdk import load_blueprint, load_rerun
 
 #: The timeline every row is on, in seconds of simulation time.
 TIMELINE = "sim_time"
@@ -93,9 +93,10 @@ def series_styles(name: str, rgb: RGB, follower: bool) -> dict[str, SeriesStyle]
     return styles
 
 
-def log_static(rec: rr.RecordingStream, mission: Mission, colors: dict[str, RGB]) -> None:
+def log_static(rec: Any, mission: Mission, colors: dict[str, RGB]) -> None:
     """Log what never changes: the 3-D frame, the mission text, and the colour, label and
     size of every marker and series (``colors`` by member name, a virtual root too)."""
+    rr = load_rerun()
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)  # x east, y north, z up
     rec.log("mission", rr.TextDocument(mission_markdown(mission), media_type="text/markdown"), static=True)
     virtual = mission.tree.root.name if mission.virtual_root is not None else None
@@ -113,8 +114,9 @@ def log_static(rec: rr.RecordingStream, mission: Mission, colors: dict[str, RGB]
                     rr.SeriesLines(names=style.label, colors=[style.rgb], widths=[style.width]), static=True)
 
 
-def _log_member_markers(rec: rr.RecordingStream, name: str, rgb: RGB, label: str) -> None:
+def _log_member_markers(rec: Any, name: str, rgb: RGB, label: str) -> None:
     """A member's heading arrow and trail, on the map and in 3-D (negative radii are UI points)."""
+    rr = load_rerun()
     for space, arrows in (("map", rr.Arrows2D), ("world", rr.Arrows3D)):
         rec.log(f"{space}/{name}/pose", arrows.from_fields(colors=[rgba(rgb)], labels=[label],
                                                          show_labels=True, radii=[-2.0]), static=True)
@@ -122,8 +124,9 @@ def _log_member_markers(rec: rr.RecordingStream, name: str, rgb: RGB, label: str
         rec.log(f"{space}/{name}/trail", strips.from_fields(colors=[rgba(rgb, 170)], radii=[-1.0]), static=True)
 
 
-def _log_target_markers(rec: rr.RecordingStream, name: str, rgb: RGB) -> None:
+def _log_target_markers(rec: Any, name: str, rgb: RGB) -> None:
     """A follower's target: a faint arrow on the map, a faint point in 3-D."""
+    rr = load_rerun()
     rec.log(f"map/{name}/target", rr.Arrows2D.from_fields(
         colors=[rgba(rgb, 90)], labels=[f"{name} target"], show_labels=False, radii=[-1.5]), static=True)
     rec.log(f"world/{name}/target", rr.Points3D.from_fields(colors=[rgba(rgb, 90)], radii=[-4.0]), static=True)
@@ -143,6 +146,7 @@ def mission_markdown(mission: Mission) -> str:
 
 def default_blueprint(mission: Mission) -> Any:
     """The layout a viewer opens with: the top-down formation and the airspeeds first."""
+    rrb = load_blueprint()
     names = [v.name for v in mission.vehicles]
     followers = [m.name for m in mission.tree.followers if m.name in names]
 

@@ -33,7 +33,7 @@ from sitl.records import Track, adjoint_targets, convergence_time, relative_posi
 from sitl.viewer.blueprint import TIMELINE, default_blueprint, length_scale_m, log_static, member_colors
 from sitl.viewer.buffer import ALT, CMD_ALT, CMD_V, CMD_W, FLOWN_V, FLOWN_W, HDG, TRK, WE, WN, E, N, TickBuffer, V, W
 from sitl.viewer.output import RerunOutput, open_sinks
-from sitl.viewer.sdk import rr
+from sitl.viewer.sdk import load_rerun
 
 log = logging.getLogger(__name__)
 
@@ -181,8 +181,9 @@ class RerunLogger:
             raise self._setup_error
 
     def _start(self) -> None:
+        rr = load_rerun()
         self._rr = rr
-        rec: rr.RecordingStream = rr.RecordingStream(APPLICATION_ID)
+        rec = rr.RecordingStream(APPLICATION_ID)
         rec.set_sinks(*open_sinks(self.output), default_blueprint=default_blueprint(self.mission))
         rec.send_recording_name(self.mission.name)
         self._rec = rec

@@ -14,9 +14,10 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 from urllib.parse import urlparse
 
-from sitl.viewer.sdk import LogSinkLike, rr
+from sitl.viewer.sdk import load_rerun
 
 log = logging.getLogger(__name__)
 
@@ -139,11 +140,12 @@ def spawn_viewer(port: int = DEFAULT_VIEWER_PORT, timeout_s: float = SPAWN_TIMEO
     return url
 
 
-def open_sinks(output: RerunOutput) -> list[LogSinkLike]:
+def open_sinks(output: RerunOutput) -> list[Any]:
     """The rerun-sdk sinks for ``output``: the file, then each viewer that listens (a
     spawned one first). A viewer that cannot be started or reached is skipped with a
     warning; with no sink left, one that discards everything."""
-    sinks: list[LogSinkLike] = []
+    rr = load_rerun()
+    sinks: list[Any] = []
     if output.rrd_path is not None:
         output.rrd_path.parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.FileSink(str(output.rrd_path)))

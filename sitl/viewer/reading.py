@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from sitl.viewer.blueprint import TIMELINE
-from sitl.viewer.sdk import RrdReader
+from sitl.viewer.sdk import rrd_reader
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ def read_recording(path: Path) -> Recording:
     """Load the first recording of the .rrd at ``path``."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="RRD file has no footer")  # stopped collectors write none
-        reader = RrdReader(str(path))
+        reader = rrd_reader(str(path))
         chunks: dict[str, list[Any]] = {}
         for chunk in reader.stream().to_chunks():
             chunks.setdefault(chunk.entity_path.lstrip("/"), []).append(chunk)

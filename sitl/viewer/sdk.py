@@ -1,12 +1,29 @@
-"""rerun-sdk, the one module of the project that imports it: the logging API (``rr``),
-the blueprint API (``rrb``), the sinks a recording goes to and the .rrd reader. Everything
-else of :mod:`sitl.viewer` takes Rerun from here."""
+"""rerun-sdk, the one module of the project that imports it: the logging API, the
+blueprint API and the .rrd reader, each loaded when first asked for rather than when this
+module is imported. Importing rerun takes about 0.4 s, which a bridge that records nothing
+never pays and a logger pays on its setup thread while the aircraft trim
+(:class:`sitl.viewer.logger.RerunLogger`)."""
 
 from __future__ import annotations
 
-import rerun as rr
-import rerun.blueprint as rrb
-from rerun.chunk import RrdReader
-from rerun.sinks import LogSinkLike
+import importlib
+from functools import cache
+from types import ModuleType
+from typing import Any
 
-__all__ = ["LogSinkLike", "RrdReader", "rr", "rrb"]
+
+@cache
+def load_rerun() -> ModuleType:
+    """The ``rerun`` module (its logging API: archetypes, recording streams, sinks)."""
+    return importlib.import_module("rerun")
+
+
+@cache
+def load_blueprint() -> ModuleType:
+    """The ``rerun.blueprint`` module (views and layouts)."""
+    return importlib.import_module("rerun.blueprint")
+
+
+def rrd_reader(path: str) -> Any:
+    """A ``rerun.chunk.RrdReader`` of the .rrd file at ``path``."""
+    return importlib.import_module("rerun.chunk").RrdReader(path)

@@ -164,7 +164,7 @@ def test_a_bad_campaign_file_is_told_with_its_key(tmp_path, capsys):
 
 
 def test_without_ray_the_command_says_how_to_install_it(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(ray_cluster, "ray_module", None)  # as when `import ray` failed
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray now raises ImportError
     path = write_campaign(tmp_path)
     assert main(["campaign", str(path), "--out", str(tmp_path / "out")]) == 2
     assert capsys.readouterr().err.strip() == "formation campaign needs Ray: pip install 'formation[campaign]'"
