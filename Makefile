@@ -18,7 +18,8 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[$(SIM),test,plot,campaign]'
 	touch $@ $(VENV)/.installed
 
-# mypy checks the tests too, so the linters need the test and plot extras beside them.
+# mypy follows the benchmarks into the tests' support code and the plot extra, so the
+# linters need the test and plot extras beside them.
 $(VENV)/.installed-dev: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[$(SIM),test,plot,dev,campaign]'
 	touch $@ $(VENV)/.installed-test $(VENV)/.installed

@@ -90,7 +90,7 @@ class JSBSimAircraft:
     airspeed, m/s, the trim condition. altitude_m: initial altitude above home, m.
     physics_hz: JSBSim integration rate, Hz. home_lat_deg, home_lon_deg: home point,
     degrees. home_alt_m: home (and terrain) height, m. envelope: the limits commands are
-    clamped to; by default the model's entry of ``aircraft/envelopes.toml``.
+    clamped to; by default the model's entry of ``contract/envelopes.toml``.
 
     Raises TrimError when the aircraft cannot be trimmed at the initial condition, and
     ValueError for non-finite or out-of-range arguments.

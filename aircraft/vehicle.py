@@ -4,7 +4,7 @@ A vehicle accepts an (airspeed, turn rate or bank angle, altitude) command and e
 state in SI units, positions in local NED metres about a home point, heading measured
 from north toward east (a positive turn rate is a right turn). The ideal unicycle and
 the JSBSim fixed-wing aircraft both implement :class:`Vehicle`, and one contract test
-(``tests/test_vehicle_contract.py``) runs against each.
+(``tests/unit/aircraft/test_vehicle_contract.py``) runs against each.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """One aircraft's session with its autopilot: handshake, parameters, mode, acknowledgements.
 
 At start the session waits for the autopilot's HEARTBEAT (which also says which output
-dialect it speaks, :func:`guidance.dialects.seam.dialect_for`), reads the parameters that give
+dialect it speaks, :func:`guidance.dialects.registry.dialect_for`), reads the parameters that give
 its roll and airspeed limits, asks for the streams the guidance reads and waits for them,
 then asks for the mode that takes external commands (GUIDED on ArduPlane) and checks the
 answer. Nothing is commanded before that, and an aircraft that will not go raises a

@@ -228,7 +228,7 @@ def check_turbulence_floor(
 
 def default_min_separation_m(specs: Iterable[VehicleSpec]) -> float:
     """The default [mission] min_separation_m, m: the largest wingspan of the flown
-    aircraft (aircraft/envelopes.toml): side by side two aircraft touch wingtips at the
+    aircraft (contract/envelopes.toml): side by side two aircraft touch wingtips at the
     mean of their spans, in line at about their length, which is shorter than the span for
     every model here (docs/formations.md). Unicycles are points and add nothing, so a
     unicycle fleet has no limit (0). An unknown model adds nothing either: it is refused at

@@ -122,12 +122,12 @@ def _read_link(r: Reader, table: dict, path: str, name: str, is_root: bool) -> M
 
 
 def _read_envelope(r: Reader, table: dict, path: str, aircraft: str, models: tuple[str, ...]) -> Envelope:
-    """An aircraft's envelope from aircraft/envelopes.toml; a unicycle's from its own limits."""
+    """An aircraft's envelope from contract/envelopes.toml; a unicycle's from its own limits."""
     if aircraft != UNICYCLE:
         for key in ("min_airspeed_mps", "max_airspeed_mps"):
             if key in table:
                 r.problem(f"{path}.{key}",
-                          "only unicycles take airspeed limits here; aircraft use aircraft/envelopes.toml")
+                          "only unicycles take airspeed limits here; aircraft use contract/envelopes.toml")
         return envelope_for(aircraft) if aircraft in models else UNBOUNDED_UNICYCLE
     before = len(r.problems)
     lo_mps = r.number(table, "min_airspeed_mps", path, default=UNBOUNDED_UNICYCLE.min_airspeed_mps, non_negative=True)

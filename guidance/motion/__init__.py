@@ -1,7 +1,7 @@
 """What the law needs of a real aircraft's motion: its wind and air-relative track
 (the unicycle's heading), its turn rate from the measured track, its motion predicted
 forward to when a command acts, and the bank angle that flies a turn rate. Pure; imports
-only :mod:`guidance.law`.
+:mod:`guidance.law` and :mod:`contract` only.
 """
 
 from guidance.motion.bank import TurnEfficiency, bank_command

@@ -2,7 +2,8 @@
 COMMAND_INT / COMMAND_LONG / SET_MODE and position targets read as ArduPlane reads them, its
 own navigation (LOITER, CIRCLE, RTL, heading hold), parameters under ArduPlane's names,
 telemetry and its streams, housekeeping answers and the GUIDED-timeout failsafe. Imports
-:mod:`aircraft`, :mod:`contract` and :mod:`sitl.records`; knows no socket.
+:mod:`aircraft`, :mod:`contract`, :mod:`sitl.records` and the angle helpers of
+:mod:`guidance.law`; knows no socket.
 """
 
 from sitl.arduplane.attitude import euler_from_quaternion, read_attitude_target

@@ -2,7 +2,7 @@
 
 Covers what missions hold: tables, arrays of tables, strings, integers, floats (inf and
 nan too), booleans and arrays of those (nested arrays included). ``tomllib.loads`` of the
-text gives back the same data (tests/test_campaign_run.py checks every shipped mission).
+text gives back the same data (tests/system/test_campaign_run.py checks every shipped mission).
 """
 
 from __future__ import annotations

@@ -17,9 +17,10 @@ from guidance.mission import MissionError
 
 __all__ = ["COMMANDS", "main"]
 
-#: Subcommand -> (module that implements it, one-line help). The only lazy imports of the
-#: project: a command's module (and JSBSim, Rerun, Ray or matplotlib behind it) is imported
-#: when that command runs, so start-up stays short and the guidance stays simulator-free.
+#: Subcommand -> (module that implements it, one-line help). The command line's only lazy
+#: imports: a command's module (and JSBSim or matplotlib behind it) is imported when that
+#: command runs, so start-up stays short and the guidance stays simulator-free. (Rerun and
+#: Ray load later still, on first use, in their adapters: docs/architecture.md, "Imports".)
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("sitl.cli.demo", "fly the paper's numerical example (Sec. V-A) in process and print it"),
     "validate": ("sitl.cli.validate", "check a mission file without flying it"),

@@ -3,7 +3,7 @@ MAVLink bytes in lockstep, passed through memory (:mod:`contract.wire.memory`) i
 loopback UDP. The run folder gets the same files as :func:`~sitl.runs.orchestrate.run_mission`
 writes (truth.npz, bridge.json, the tlogs, guidance.npz, guidance.json, summary.json,
 bridge.log, guidance.log), and the summary's figures of flight are those of the UDP run
-(tests/test_in_process_transport.py shows it; docs/performance.md says what it saves).
+(tests/system/test_in_process_transport.py shows it; docs/performance.md says what it saves).
 
 The bridge runs in a thread of its own, the guidance in the caller's; whichever ends
 first in failure stops the other: a bridge that raises breaks the pipe (the guidance

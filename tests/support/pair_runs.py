@@ -12,6 +12,11 @@ tolerance_m = {tolerance_m}
 physics_hz = 100.0
 guidance_hz = 20.0
 
+# A GUIDED timeout shorter than ArduPlane's 3 s, so that a failsafe falls well inside the
+# 10 s run.
+[sitl]
+failsafe_timeout_s = 1.0
+
 [gains]
 k1_mps = 0.5
 k2_rps = 0.5
@@ -39,11 +44,6 @@ east_m = {wing_east_m}
 airspeed_mps = 2.0
 """
 PAIR_DEFAULTS = {"duration_s": 10.0, "tolerance_m": 0.5, "wing_east_m": 0.0, "wing_aircraft": "unicycle"}
-
-#: One c172p from the lowest height JSBSim trims at (20 m, aircraft/jsbsim_aircraft.py),
-#: slowed to the envelope's minimum airspeed in the steepest turn a mission may ask for
-#: there (45 deg of bank is g tan(45 deg) / 30 m/s = 18.7 deg/s; the validator refuses more):
-#: the inner loop and its protection must keep it above stall and ground.
 
 
 def pair_mission(tmp_path: Path, **changes) -> Path:

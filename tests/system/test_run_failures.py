@@ -20,12 +20,17 @@ from pair_runs import pair_mission
 
 from contract import FlownCommand
 from sitl.cli import main
+from sitl.cli import run as run_command
 from sitl.mission import load_mission
 from sitl.records import TruthRecorder
 from sitl.runs import CRASH_HEIGHT_M, orchestrate, summarize
 
 #: Two unicycles flying north at 2 m/s, the wingman 5 m behind the leader: with a
 #: straight leader its adjoint orbit is that slot (eq. (19)), so it starts converged.
+#: One c172p from the lowest height JSBSim trims at (20 m, aircraft/jsbsim_aircraft.py),
+#: slowed to the envelope's minimum airspeed in the steepest turn a mission may ask for
+#: there (45 deg of bank is g tan(45 deg) / 30 m/s = 18.7 deg/s; the validator refuses more):
+#: the inner loop and its protection must keep it above stall and ground.
 LOW_SLOW_STEEP = """\
 [mission]
 name = "low_slow_steep"
@@ -166,7 +171,7 @@ def run_constructed(monkeypatch, capsys, tmp_path, mission_path, altitude_m, air
         report = summarize(mission, out_dir, wall_time_s=1.0)
         return orchestrate.RunResult(report.to_dict(), 0, 0, report)
 
-    monkeypatch.setattr(orchestrate, "run_mission", constructed_flight)
+    monkeypatch.setattr(run_command, "run_mission", constructed_flight)  # what `formation run` calls
     out = tmp_path / "run"
     code, failed = run_cli(capsys, mission_path, out)
     return code, failed, summarize(mission, out).to_dict()
@@ -202,7 +207,7 @@ def test_a_unicycle_on_the_ground_in_a_constructed_truth_record_has_not_crashed(
 
 @pytest.mark.parametrize(("slowest_mps", "stalled"), [(24.9, True), (25.1, False)])
 def test_a_stall_in_a_constructed_truth_record_fails_the_run(monkeypatch, capsys, tmp_path, slowest_mps, stalled):
-    # one tick at ``slowest_mps``, around the c172p's 25.0 m/s stall (aircraft/envelopes.toml)
+    # one tick at ``slowest_mps``, around the c172p's 25.0 m/s stall (contract/envelopes.toml)
     def airspeed(name, t):
         return slowest_mps if t == 30.0 else 45.0
 
@@ -238,7 +243,7 @@ def test_the_lowest_slowest_steepest_real_mission_neither_stalls_nor_crashes(tmp
 
 
 def test_a_leader_turning_beyond_its_bank_limit_is_refused_before_it_flies(tmp_path, capsys):
-    # 25 deg/s at 30 m/s needs 53.6 deg of bank, beyond the c172p's 45 (aircraft/envelopes.toml)
+    # 25 deg/s at 30 m/s needs 53.6 deg of bank, beyond the c172p's 45 (contract/envelopes.toml)
     mission = tmp_path / "too_steep.toml"
     mission.write_text(LOW_SLOW_STEEP.replace("turn_rate_dps = 18.5", "turn_rate_dps = 25.0"))
     assert main(["run", str(mission), "--out", str(tmp_path / "run"), "--no-rerun"]) == 2

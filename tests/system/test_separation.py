@@ -77,7 +77,7 @@ def write(tmp_path: Path, text: str) -> Path:
 
 def test_wingspans_are_the_jsbsim_models():
     # <metrics><wingspan unit="FT"> of aircraft/c172p/c172p.xml (35.8) and J3Cub.xml (35.25),
-    # JSBSim 1.3.3; stored to the millimetre in aircraft/envelopes.toml
+    # JSBSim 1.3.3; stored to the millimetre in contract/envelopes.toml
     assert wingspan_m("c172p") == pytest.approx(35.8 * FT_M, abs=5e-4)
     assert wingspan_m("J3Cub") == pytest.approx(35.25 * FT_M, abs=5e-4)
     with pytest.raises(KeyError, match="unicycle"):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from contract.wire import encoder, mavlink
+from contract.wire import GUIDED_TIMEOUT_S, encoder, mavlink
 from guidance.dialects import roll_quaternion
 from guidance.guide import GuidanceClient
 from sitl.arduplane import euler_from_quaternion
@@ -180,9 +180,9 @@ def test_link_loss_triggers_the_failsafe_and_recovery(tmp_path):
     mission = load_mission(MISSIONS / "paper_example.toml")
     summary = run_mission(mission, tmp_path, mutes=("v1@100-110",)).summary
     v1 = next(v for v in summary["vehicles"] if v["name"] == "v1")
-    # the last setpoint before the mute is at 99.95 s; the failsafe starts 1 s later and
-    # ends with the first setpoint at 110 s
-    assert v1["failsafe_s"] == pytest.approx(110.0 - 100.95, abs=0.06)
+    # the last setpoint before the mute is at 99.95 s; the failsafe starts ArduPlane's
+    # GUIDED_TIMEOUT (3 s, the mission's default) later and ends with the first setpoint at 110 s
+    assert v1["failsafe_s"] == pytest.approx(110.0 - (99.95 + GUIDED_TIMEOUT_S), abs=0.06)
     events = json.loads((tmp_path / "bridge.json").read_text())["events"]
     kinds = [(e["vehicle"], e["kind"]) for e in events]
     assert ("v1", "failsafe") in kinds and ("v1", "failsafe_cleared") in kinds

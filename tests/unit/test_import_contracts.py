@@ -2,6 +2,7 @@
 product, ``lint-imports`` keeps every contract, and one ``import sitl`` added to a guidance
 module breaks the contract that keeps the guidance free of the simulator."""
 
+import ast
 import shutil
 import subprocess
 import sys
@@ -42,3 +43,25 @@ def test_a_guidance_module_that_imports_sitl_breaks_the_lint(tmp_path):
     assert result.returncode == 1
     assert f"{GUIDANCE_CONTRACT} BROKEN" in " ".join(result.stdout.split())
     assert "guidance.law.se2 -> sitl" in result.stdout
+
+
+#: The packages the project loads with importlib, each in its one adapter (docs/architecture.md,
+#: "Imports"), and the command line's table, which loads the project's own command modules.
+LOADED_BY = {"rerun": "sitl/viewer/sdk.py", "ray": "sitl/campaign/ray_cluster.py"}
+
+
+def importlib_loads(path: Path) -> list[str]:
+    """The top-level package of every ``importlib.import_module("...")`` with a literal name."""
+    return [str(node.args[0].value).split(".")[0] for node in ast.walk(ast.parse(path.read_text()))
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+            and node.func.attr == "import_module" and node.args and isinstance(node.args[0], ast.Constant)]
+
+
+def test_rerun_and_ray_are_loaded_by_their_adapters_alone():
+    found: dict[str, set[str]] = {}
+    for package in PACKAGES:
+        for path in sorted((REPO_ROOT / package).rglob("*.py")):
+            for loaded in importlib_loads(path):
+                found.setdefault(loaded, set()).add(str(path.relative_to(REPO_ROOT)))
+    assert {name: found.get(name) for name in LOADED_BY} == {name: {where} for name, where in LOADED_BY.items()}
+    assert set(found) <= set(LOADED_BY)  # nothing else is loaded by name: the CLI table goes through a variable

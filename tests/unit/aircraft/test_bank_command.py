@@ -17,7 +17,7 @@ import pytest
 from aircraft import Unicycle, VehicleCommand, VehicleState, clamp_request
 from contract import GRAVITY_MPS2, UNBOUNDED_UNICYCLE, Envelope, FlownCommand, envelope_for
 
-C172 = envelope_for("c172p")  # max_bank_deg = 45 in aircraft/envelopes.toml
+C172 = envelope_for("c172p")  # max_bank_deg = 45 in contract/envelopes.toml
 ROUNDING_REL = 1e-9
 
 

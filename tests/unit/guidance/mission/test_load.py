@@ -197,7 +197,7 @@ def test_singular_task_is_reported_at_that_followers_offset():
 
 
 def test_a_flown_leader_turning_beyond_its_bank_limit_is_refused():
-    # c172p max_bank_deg = 45 (aircraft/envelopes.toml): at 45 m/s the steady turn rate is
+    # c172p max_bank_deg = 45 (contract/envelopes.toml): at 45 m/s the steady turn rate is
     # at most g tan(45 deg) / v = 9.80665 / 45 = 0.218 rad/s; 20 deg/s is 0.349 rad/s.
     def mutate(d):
         d["vehicles"] = d["vehicles"][:1]

@@ -291,7 +291,7 @@ def test_a_wind_that_takes_the_followers_below_the_envelope_is_refused():
     # 7.2 N, 9.6 E: 12 m/s. Behind a ground leader the air velocity is the adjoint velocity
     # less the wind, so the commanded airspeed reaches v_tilde - ||w|| - k1 sup||sigma||
     # (docs/paper.md §4, §8; guidance.law.formation.airspeed_bounds): 45 - 12 - 5 = 28 m/s,
-    # 2 m/s below the c172p's 30 m/s floor (aircraft/envelopes.toml).
+    # 2 m/s below the c172p's 30 m/s floor (contract/envelopes.toml).
     wind_mps = math.hypot(7.2, 9.6)
     low_mps = V0_MPS - wind_mps - K1_MPS
     assert C172P.min_airspeed_mps == 30.0

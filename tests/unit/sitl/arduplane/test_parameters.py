@@ -18,7 +18,7 @@ def c172_parameters(cruise_mps=42.0):
 
 def test_the_values_come_from_the_envelope_and_arduplanes_defaults():
     params = c172_parameters()
-    # aircraft/envelopes.toml: c172p 30..65 m/s, 45 deg, stall 25 m/s, climb 3 m/s
+    # contract/envelopes.toml: c172p 30..65 m/s, 45 deg, stall 25 m/s, climb 3 m/s
     expected = {
         "SYSID_THISMAV": 3.0, "ROLL_LIMIT_DEG": 45.0, "AIRSPEED_MIN": 30.0, "AIRSPEED_MAX": 65.0,
         "AIRSPEED_CRUISE": 42.0, "AIRSPEED_STALL": 25.0, "TECS_CLMB_MAX": 3.0, "GUIDED_TIMEOUT": 1.0,

@@ -1,5 +1,5 @@
-"""The hostile MAVLink peer (sitl/drills): what it sends is what it says it sends, seeded,
-and a bridge it attacks survives it, counting its garbage as garbage.
+"""The hostile MAVLink peer (tests/support/hostile.py, forge.py): what it sends is what it
+says it sends, seeded, and a bridge it attacks survives it, counting its garbage as garbage.
 
 Against a bridge without a signing key the peer's well-formed messages are MAVLink like
 any other: the last test records what today's bridge acts on (mode changes and
