@@ -23,6 +23,7 @@ signing specification asks), strictly increasing.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import ipaddress
 import re
 import select
@@ -31,14 +32,13 @@ from collections.abc import Container, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
-from pymavlink import mavutil
-
 from contract.wire import GuidanceEnd, Signer, Verifier, batch_packets, decode_or_parse, mavlink, wait_readable
 
 _NETWORK_SCHEMES = ("udpout", "udpin", "udp", "tcp", "tcpin")
 _LISTENING = ("udpin", "udp", "tcpin")
 _NAME_PREFIX = re.compile(r"^([A-Za-z_][A-Za-z0-9_.-]*)=(.+)$")
 _SOCKET_BUFFER_BYTES = 1 << 20
+
 
 
 class LinkError(RuntimeError):
@@ -289,7 +289,9 @@ class PymavlinkLink:
         self.undecoded = 0
         self._signing = None if spec.signing_key is None else LinkSigning(spec.signing_key)
         try:
-            self._connection = mavutil.mavlink_connection(
+            # pymavlink's connection module, loaded here: its import (about 0.1 s, MAVLink 1's
+            # dialect with it) is start-up time a UDP link never needs
+            self._connection = importlib.import_module("pymavlink.mavutil").mavlink_connection(
                 spec.url, baud=spec.baud or 115200, source_system=source_system,
                 source_component=source_component, dialect="ardupilotmega", autoreconnect=True,
             )

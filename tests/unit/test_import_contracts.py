@@ -45,9 +45,14 @@ def test_a_guidance_module_that_imports_sitl_breaks_the_lint(tmp_path):
     assert "guidance.law.se2 -> sitl" in result.stdout
 
 
-#: The packages the project loads with importlib, each in its one adapter (docs/architecture.md,
-#: "Imports"), and the command line's table, which loads the project's own command modules.
-LOADED_BY = {"rerun": "sitl/viewer/sdk.py", "ray": "sitl/campaign/ray_cluster.py"}
+#: The packages the project loads with importlib when first needed, each in one module
+#: (docs/architecture.md, "Imports"); the command line's table loads the project's own
+#: command modules through a variable.
+LOADED_BY = {
+    "rerun": "sitl/viewer/sdk.py",
+    "ray": "sitl/campaign/ray_cluster.py",
+    "pymavlink": "guidance/guide/links.py",  # its mavutil, for links other than UDP
+}
 
 
 def importlib_loads(path: Path) -> list[str]:
@@ -57,7 +62,7 @@ def importlib_loads(path: Path) -> list[str]:
             and node.func.attr == "import_module" and node.args and isinstance(node.args[0], ast.Constant)]
 
 
-def test_rerun_and_ray_are_loaded_by_their_adapters_alone():
+def test_slow_packages_are_loaded_by_name_in_one_module_each():
     found: dict[str, set[str]] = {}
     for package in PACKAGES:
         for path in sorted((REPO_ROOT / package).rglob("*.py")):
