@@ -375,6 +375,15 @@ class GuidanceClient:
             if packets:
                 self._send(link, packets)
 
+    def _record_final_links(self) -> None:
+        """The record's last row, the state after the last tick (which no tick records), gets
+        the links in force at the end, and the continued profile moved to that time."""
+        end_s = float(self._recorder.time_s[-1])
+        profile = self._watch.profile_leader
+        if profile is not None and end_s > profile.time_s:
+            profile.advance_to(end_s, profile.wind_ne_mps)
+        self._recorder.record_links(end_s, self._watch.reparenter.links, profile, self._watch.reparenter.lost)
+
     def _write(self) -> None:
         """guidance.npz and guidance.json into the output folder, if there is one."""
         self.result.clock = "" if self._clock is None else self._clock.value
@@ -382,6 +391,7 @@ class GuidanceClient:
         self._latency.report(self.result, {name: a.telemetry for name, a in self._aircraft.items()})
         self.result.events = self._watch.event_records()
         self.result.final_parents = self._watch.final_parents()
+        self._record_final_links()
         if self._out_dir is None:
             return
         self._out_dir.mkdir(parents=True, exist_ok=True)

@@ -245,6 +245,12 @@ def mid_tree_loss(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def mid_tree_loss_to_the_end(tmp_path_factory):
+    # left is switched to RTL at 120 s and never handed back (the switch back lies past the end)
+    return _fly(tmp_path_factory, "mid_tree_to_the_end", "left", 120.0, 1e9, 200.0)
+
+
+@pytest.fixture(scope="module")
 def root_loss(tmp_path_factory):
     return _fly(tmp_path_factory, "root", "lead", 120.0, 150.0, 400.0)
 
@@ -340,3 +346,18 @@ def test_a_lost_root_s_successor_flies_on_and_the_root_comes_back_to_lead(root_l
     assert final == {"lead": "(profile)", "left": "lead", "right": "lead", "left_outer": "left",
                      "right_inner": "right"}
     assert run.summary.checks.converged and math.isfinite(run.summary.vehicles[0].formation_error_final_m)
+
+
+@pytest.mark.jsbsim
+def test_a_follower_re_parented_to_the_end_is_summarised_against_the_tree_then(mid_tree_loss_to_the_end):
+    run = mid_tree_loss_to_the_end
+    outer = next(v for v in run.summary.vehicles if v.name == "left_outer")
+    assert outer.final_parent == "lead"
+    # every sample, the last included, is measured against the parent and the composed
+    # offset in force then: the last is in its slot behind lead, where it flew since 120 s
+    # (left, its mission parent, is far away flying home)
+    assert run.distances["left_outer"][-1] < SHAPE_M
+    assert outer.formation_error_final_m < SHAPE_M
+    assert outer.convergence_time_s is not None
+    with np.load(run.out / "guidance.npz") as g:
+        assert g["effective_parent"][-1, list(g["names"]).index("left_outer")] == 0  # the root's column
