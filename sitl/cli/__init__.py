@@ -15,7 +15,7 @@ from types import ModuleType
 
 from guidance.mission import MissionError
 
-__all__ = ["COMMANDS", "main"]
+__all__ = ["COMMANDS", "MissingExtraError", "main"]
 
 #: Subcommand -> (module that implements it, one-line help). The command line's only lazy
 #: imports: a command's module (and JSBSim or matplotlib behind it) is imported when that
@@ -35,8 +35,25 @@ _DESCRIPTION = ("Fixed-wing formation guidance over MAVLink: the SE(2) forward-m
                 "adjoint orbits and tree formations, flown against JSBSim or ideal unicycles.")
 
 
+#: What each extra brings, for a command whose module needs a package that is not installed.
+EXTRA_OF = {"jsbsim": "sim", "rerun": "sim", "matplotlib": "plot", "ray": "campaign", "pyarrow": "campaign"}
+
+
+class MissingExtraError(RuntimeError):
+    """A command needs a package of an extra that is not installed."""
+
+
 def _command_module(name: str) -> ModuleType:
-    return importlib.import_module(COMMANDS[name][0])
+    """The module of command ``name``; MissingExtraError naming the extra to install when
+    it needs a package that is not there (``pip install formation`` is the guidance alone)."""
+    try:
+        return importlib.import_module(COMMANDS[name][0])
+    except ModuleNotFoundError as err:
+        package = (err.name or "").split(".")[0]
+        if package not in EXTRA_OF:
+            raise
+        raise MissingExtraError(f"formation {name} needs {package}, which is not installed: "
+                                f"pip install 'formation[{EXTRA_OF[package]}]'") from None
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
@@ -54,7 +71,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``formation`` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
     command = next((a for a in argv if not a.startswith("-")), None)
-    parser = build_parser(command if command in COMMANDS else None)
+    try:
+        parser = build_parser(command if command in COMMANDS else None)
+    except MissingExtraError as err:
+        print(str(err), file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()

@@ -18,11 +18,12 @@ SIMULATOR_PACKAGES = ("jsbsim", "rerun")
 
 def blocked_environment(tmp_path: Path) -> dict[str, str]:
     """An environment whose Python cannot import jsbsim or rerun: a package of each name,
-    first on the path, that raises ImportError as an uninstalled one would."""
+    first on the path, that raises what importing an uninstalled one raises."""
     blockers = tmp_path / "blockers"
     for name in SIMULATOR_PACKAGES:
         (blockers / name).mkdir(parents=True)
-        (blockers / name / "__init__.py").write_text(f"raise ImportError('{name} is not installed here')\n")
+        (blockers / name / "__init__.py").write_text(f"raise ModuleNotFoundError(\"No module named '{name}'\", "
+                                                     f"name='{name}')\n")
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(blockers), str(REPO_ROOT), env.get("PYTHONPATH", "")])
     return env
@@ -43,7 +44,7 @@ def test_the_blocked_environment_cannot_import_the_simulator(tmp_path):
     for name in SIMULATOR_PACKAGES:
         probe = subprocess.run([sys.executable, "-c", f"import {name}"], env=env, capture_output=True, text=True,
                                check=False)
-        assert probe.returncode == 1 and f"{name} is not installed here" in probe.stderr
+        assert probe.returncode == 1 and f"ModuleNotFoundError: No module named '{name}'" in probe.stderr
 
 
 def test_formation_guide_flies_the_default_mission_without_jsbsim_or_rerun(tmp_path):
@@ -70,3 +71,13 @@ def test_formation_guide_flies_the_default_mission_without_jsbsim_or_rerun(tmp_p
     ours = {m for m in loaded if m.split(".")[0] in ("aircraft", "sitl")}
     assert ours == {"sitl", "sitl.cli"}, sorted(ours)  # the package and its dispatcher, nothing else
     assert not {m for m in loaded if m.split(".")[0] in SIMULATOR_PACKAGES}
+
+
+def test_a_simulator_command_without_the_simulator_says_which_extra_to_install(tmp_path):
+    for command in ("validate", "sitl", "run"):
+        result = subprocess.run([sys.executable, "-m", "sitl.cli", command, str(REPO_ROOT / "missions" /
+                                 "circle_c172p.toml")], env=blocked_environment(tmp_path / command),
+                                capture_output=True, text=True, timeout=60, check=False)
+        assert result.returncode == 2, result.stderr
+        assert result.stderr.strip() == (f"formation {command} needs jsbsim, which is not installed: "
+                                         "pip install 'formation[sim]'")
