@@ -63,7 +63,9 @@ class AutopilotTuning:
     protection rise with it. turbulence_speed_climb_gain: in turbulence, m/s of climb-rate
     command per m/s of airspeed above its target (below it, a descent): the gusts' airspeed
     is flown partly with height, as TECS splits energy between speed and height, since the
-    throttle alone cannot follow them (docs/aircraft.md); 0 in calm air.
+    throttle alone cannot follow them (docs/aircraft.md). calm_speed_climb_gain: the same
+    in calm air (0: none), for an airframe that gains speed in any descent its idle thrust
+    cannot hold back (the skywalker, docs/aircraft.md).
     """
 
     track_kp: float
@@ -111,10 +113,11 @@ class AutopilotTuning:
     min_pitch_rad: float = -0.3
     turbulence_margin_sigmas: float = 3.0
     turbulence_speed_climb_gain: float = 0.5
+    calm_speed_climb_gain: float = 0.0
 
 
-# Tuned on step responses in turn rate, airspeed and altitude at 35-60 m/s (c172p) and
-# 25-38 m/s (J3Cub), checked at 50-240 Hz physics (docs/aircraft.md).
+# Tuned on step responses in turn rate, airspeed and altitude at 35-60 m/s (c172p),
+# 25-38 m/s (J3Cub) and 9-22 m/s (skywalker), checked at 50-240 Hz physics (docs/aircraft.md).
 TUNINGS: dict[str, AutopilotTuning] = {
     "c172p": AutopilotTuning(
         track_kp=0.75,
@@ -162,6 +165,33 @@ TUNINGS: dict[str, AutopilotTuning] = {
         pitch_kd=1.0,
         stall_equivalent_airspeed_mps=16.97,
     ),
+    "skywalker": AutopilotTuning(
+        # A 2 kg airframe turns and rolls an order of magnitude faster than the others
+        # (roll mode 0.015 s): the attitude gains are a tenth of theirs, or the 60 Hz loops ring.
+        track_kp=0.75,
+        track_ki=0.5,
+        roll_kp=1.5,
+        roll_ki=0.3,
+        roll_kd=0.05,
+        roll_rate_band_rps=0.03,
+        beta_kp=2.0,
+        beta_ki=2.0,
+        yaw_rate_kp=0.5,
+        # Full throttle is 28 N (1.4 g) statically against a drag of about 0.5 N in cruise.
+        speed_kp=0.03,
+        speed_ki=0.003,
+        climb_throttle=0.06,
+        accel_throttle=0.1,
+        altitude_kp=0.5,
+        climb_kp=0.05,
+        climb_ki=0.03,
+        climb_band_mps=3.0,
+        pitch_kp=2.0,
+        pitch_ki=1.0,
+        pitch_kd=0.2,
+        stall_equivalent_airspeed_mps=6.9,
+        calm_speed_climb_gain=1.0,
+    ),
 }
 
 
@@ -186,8 +216,9 @@ def turbulence_margin_eas_mps(
 
 def speed_climb_gain(tuning: AutopilotTuning, level: Turbulence) -> float:
     """The climb-rate command per airspeed error the autopilot flies in turbulence of
-    ``level`` (m/s per m/s): the tuning's ``turbulence_speed_climb_gain``, 0 without turbulence."""
-    return 0.0 if level is Turbulence.NONE else tuning.turbulence_speed_climb_gain
+    ``level`` (m/s per m/s): the tuning's ``turbulence_speed_climb_gain``, its
+    ``calm_speed_climb_gain`` without turbulence."""
+    return tuning.calm_speed_climb_gain if level is Turbulence.NONE else tuning.turbulence_speed_climb_gain
 
 
 def isa_density_ratio(altitude_asl_m: float) -> float:

@@ -1,10 +1,10 @@
 """A JSBSim fixed-wing aircraft behind the :class:`aircraft.vehicle.Vehicle` interface.
 
 The aircraft is one of the models shipped with the ``jsbsim`` package (``c172p`` by
-default, ``J3Cub``), trimmed in level still-air flight at construction, and flown by the
-inner-loop autopilot of ``aircraft/systems/formation_autopilot.xml``, which runs inside
-JSBSim (its loops at a half and a quarter of the physics rate). The lateral command is a
-track rate or, with ``VehicleCommand.bank_rad`` set, a bank-angle hold. Python only
+default, ``J3Cub``) or with this package (``skywalker``, a 2 kg UAV), trimmed in level
+still-air flight at construction, and flown by the inner-loop autopilot of
+``aircraft/systems/formation_autopilot.xml``, which runs inside JSBSim (its loops at a
+half and a quarter of the physics rate). The lateral command is a track rate or, with ``VehicleCommand.bank_rad`` set, a bank-angle hold. Python only
 writes the command properties when a command arrives and reads the state after each
 :meth:`JSBSimAircraft.advance`. How it works and how well: docs/aircraft.md.
 
@@ -25,9 +25,11 @@ from aircraft.autopilot_tuning import speed_climb_gain, tuning_for
 from aircraft.jsbsim_loader import (
     STATE_PROPERTIES,
     configure_autopilot,
+    cut_engine,
     engage_autopilot,
     new_fdm,
     start_cosine_gust,
+    start_engines,
     trim_quietly,
     turbulence_margin_eas_mps,
     write_stall_protection,
@@ -85,7 +87,7 @@ class JSBSimAircraft:
     """A JSBSim aircraft flying (airspeed, turn rate or bank angle, altitude) commands.
 
     name: label of this vehicle. model: JSBSim model name with envelope data and an
-    autopilot tuning (``c172p``, ``J3Cub``). north_m, east_m: initial position about home,
+    autopilot tuning (``c172p``, ``J3Cub``, ``skywalker``). north_m, east_m: initial position about home,
     m. heading_rad: initial heading from north toward east. airspeed_mps: initial true
     airspeed, m/s, the trim condition. altitude_m: initial altitude above home, m.
     physics_hz: JSBSim integration rate, Hz. home_lat_deg, home_lon_deg: home point,
@@ -180,7 +182,7 @@ class JSBSimAircraft:
         fdm["atmosphere/wind-down-fps"] = 0.0
         if not fdm.run_ic():
             raise TrimError(f"cannot trim {what}: JSBSim rejected the initial conditions")
-        fdm["propulsion/set-running"] = -1  # start every engine
+        start_engines(fdm)
         fdm["fcs/mixture-cmd-norm"] = mixture_for(fdm["atmosphere/sigma"])
         ok, messages = trim_quietly(fdm)
         if not ok:
@@ -274,11 +276,12 @@ class JSBSimAircraft:
     def set_engine_failed(self, failed: bool) -> None:
         """Cut the engine (True) or restore it (False), from the next physics step: the
         magnetos go off (FGPiston stops the engine, and a windmilling propeller cannot
-        restart it) and the autopilot flies the airspeed with pitch (``ap/engine-failed``);
-        restored, the magnetos go on and the starter cranks a stopped propeller."""
+        restart it), or an electric motor's cut-off goes on, and the autopilot flies the
+        airspeed with pitch (``ap/engine-failed``); restored, the magnetos go on and the
+        starter cranks a stopped propeller (a motor simply has power again)."""
         fdm = self._open_fdm()
         self._engine_failed = bool(failed)
-        fdm["propulsion/magneto_cmd"] = 0.0 if self._engine_failed else 3.0  # 3: both magnetos
+        cut_engine(fdm, self._engine_failed)
         fdm["ap/engine-failed"] = 1.0 if self._engine_failed else 0.0
         self._state = dataclasses.replace(self._state, engine_failed=self._engine_failed)
 

@@ -2,8 +2,10 @@
 and the property writes that configure and engage that autopilot and set the air
 (turbulence, cosine gusts).
 
-JSBSim's bundled aircraft files belong to the installed ``jsbsim`` package and are never
-changed or copied into this repository. To attach the autopilot systems
+A model is either one this package ships (``aircraft/models/<model>/<model>.xml``, with
+its ``Engines/`` folder: the skywalker) or one bundled with the installed ``jsbsim``
+package (c172p, J3Cub); a shipped model of the same name wins. JSBSim's bundled aircraft
+files are never changed or copied into this repository. To attach the autopilot systems
 (``aircraft/systems/<model>_feedforward.xml`` and ``formation_autopilot.xml``) JSBSim
 needs an aircraft file that names them (``FGFDMExec`` has no call to add a system to a
 loaded model), so a derived copy of the model's file is written, once per process and
@@ -34,7 +36,7 @@ os.environ["JSBSIM_DEBUG"] = "0"
 
 import jsbsim  # after the variable above is set
 
-from aircraft.autopilot_tuning import AutopilotTuning
+from aircraft.autopilot_tuning import AutopilotTuning, speed_climb_gain
 from aircraft.autopilot_tuning import turbulence_margin_eas_mps as tuning_margin
 from contract import FT_M, KT_FPS, Envelope, Gust, Turbulence
 
@@ -43,6 +45,8 @@ MILSPEC_TURBULENCE = 3  # atmosphere/turb-type: MIL-F-8785C / MIL-HDBK-1797 Dryd
 NO_TURBULENCE = 0  # ttNone
 LOCAL_GUST_FRAME = 3  # atmosphere/cosine-gust/frame: local NED (FGWinds' gfLocal)
 AUTOPILOT_SYSTEM = "formation_autopilot"
+SPIN_UP_S = 0.5  # an electric motor's propeller, from rest, before a trim (start_engines)
+SPIN_UP_THROTTLE = 0.1
 # Read for every state, in the order JSBSimAircraft._read_state unpacks them.
 STATE_PROPERTIES = (
     "position/ecef-x-ft",
@@ -82,6 +86,23 @@ def jsbsim_root() -> Path:
     return Path(jsbsim.get_default_root_dir())
 
 
+def shipped_models_dir() -> Path:
+    """The folder of the JSBSim models this package ships (``<model>/<model>.xml``)."""
+    return Path(str(resources.files("aircraft").joinpath("models")))
+
+
+def is_shipped_model(model: str) -> bool:
+    """Whether ``model`` is one of this package's own JSBSim models."""
+    return (shipped_models_dir() / model / f"{model}.xml").is_file()
+
+
+def model_source_dir(model: str) -> Path:
+    """The folder holding ``model``'s JSBSim aircraft file: this package's own, else jsbsim's."""
+    if is_shipped_model(model):
+        return shipped_models_dir() / model
+    return jsbsim_root() / "aircraft" / model
+
+
 @functools.cache  # one folder per process
 def _private_dir() -> Path:
     work_dir = Path(tempfile.mkdtemp(prefix="formation-jsbsim-"))
@@ -110,10 +131,12 @@ def derived_aircraft_path(model: str) -> Path:
     with _lock:
         if model in _derived:
             return _derived[model]
-        source_dir = jsbsim_root() / "aircraft" / model
+        source_dir = model_source_dir(model)
         source_file = source_dir / f"{model}.xml"
         if not source_file.is_file():
-            raise FileNotFoundError(f"JSBSim model {model!r} not found in {source_dir.parent}")
+            raise FileNotFoundError(
+                f"JSBSim model {model!r} not found in {shipped_models_dir()} or {source_dir.parent}"
+            )
         aircraft_path = _private_dir() / "aircraft"
         target_dir = aircraft_path / model
         target_dir.mkdir(parents=True, exist_ok=True)
@@ -156,19 +179,51 @@ def derived_aircraft_path(model: str) -> Path:
 def new_fdm(model: str, dt_s: float, autopilot: bool = True) -> jsbsim.FGFDMExec:
     """A loaded, silent FGFDMExec for ``model`` stepping at ``dt_s`` seconds.
 
-    ``autopilot=False`` loads the bundled model as it ships (used to measure the bare
-    cost of a step). The time step is set before loading because JSBSim's filters and
-    PID components take their step when they are built.
+    ``autopilot=False`` loads the model as it ships (used to measure the bare cost of a
+    step, and by the trim sweep). The time step is set before loading because JSBSim's
+    filters and PID components take their step when they are built.
     """
     fdm = jsbsim.FGFDMExec(str(jsbsim_root()))
     fdm.set_debug_level(0)
     fdm.set_dt(dt_s)
     if autopilot:
         fdm.set_aircraft_path(str(derived_aircraft_path(model)))
+    elif is_shipped_model(model):
+        fdm.set_aircraft_path(str(shipped_models_dir()))
     loaded = fdm.load_model(model)
     if not loaded:
         raise RuntimeError(f"JSBSim could not load aircraft model {model!r}")
     return fdm
+
+
+def start_engines(fdm: jsbsim.FGFDMExec) -> None:
+    """Start every engine before a trim, at the initial conditions already run.
+
+    A piston engine's start turns its propeller (c172p, J3Cub: nothing else happens here).
+    JSBSim's electric motor has no start: its propeller stays at rest, and from rest the
+    trim's march of the propeller speed to a steady state (0.5 s steps) diverges. So a
+    motor is marked running and its propeller spun up over SPIN_UP_S at SPIN_UP_THROTTLE,
+    and the initial conditions are run again (the propeller keeps its speed)."""
+    fdm["propulsion/set-running"] = -1
+    if fdm["propulsion/engine/propeller-rpm"] > 0.0:
+        return
+    fdm["propulsion/engine/set-running"] = 1
+    throttle = fdm["fcs/throttle-cmd-norm"]
+    fdm["fcs/throttle-cmd-norm"] = SPIN_UP_THROTTLE
+    for _ in range(round(SPIN_UP_S / fdm.get_delta_t())):
+        fdm.run()
+    fdm["fcs/throttle-cmd-norm"] = throttle
+    fdm.run_ic()
+
+
+def cut_engine(fdm: jsbsim.FGFDMExec, failed: bool) -> None:
+    """Fail (True) or restore (False) the engine from the next step: a model that declares
+    ``propulsion/cutoff_cmd`` (the skywalker's motor) is cut off by it, a piston engine
+    has its magnetos switched off (3: both on again)."""
+    if fdm.get_property_manager().get_node("propulsion/cutoff_cmd") is not None:
+        fdm["propulsion/cutoff_cmd"] = 1.0 if failed else 0.0
+    else:
+        fdm["propulsion/magneto_cmd"] = 0.0 if failed else 3.0
 
 
 class _CollectingLogger(jsbsim.FGLogger):
@@ -263,6 +318,8 @@ def configure_autopilot(fdm: jsbsim.FGFDMExec, tuning: AutopilotTuning, env: Env
     fdm["ap/gain/speed-protect-kp"] = tuning.speed_protect_gain
     fdm["ap/gain/glide-speed-kp"] = tuning.glide_speed_gain
     fdm["ap/limit/glide-ratio"] = tuning.glide_ratio
+    if tuning.calm_speed_climb_gain:  # else the system file's 0 stands, as before
+        fdm["ap/gain/speed-climb-kp"] = speed_climb_gain(tuning, Turbulence.NONE)
 
 
 def engage_autopilot(fdm: jsbsim.FGFDMExec, warmup_steps: int) -> None:

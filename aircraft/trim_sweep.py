@@ -21,7 +21,7 @@ import math
 import sys
 from dataclasses import dataclass
 
-from aircraft.jsbsim_loader import new_fdm, trim_quietly
+from aircraft.jsbsim_loader import new_fdm, start_engines, trim_quietly
 from contract import FT_M, KT_MPS
 
 REFERENCE_HOME_ALT_M = 488.0
@@ -31,6 +31,7 @@ REFERENCE_HOME_ALT_M = 488.0
 SWEEPS: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
     "c172p": (tuple(float(v) for v in range(22, 70, 2)), (100.0, 300.0, 800.0, 1500.0)),
     "J3Cub": (tuple(float(v) for v in range(16, 46, 2)), (100.0, 300.0, 800.0, 1500.0)),
+    "skywalker": (tuple(float(v) for v in range(7, 27)), (100.0, 300.0, 800.0, 1500.0)),
 }
 BANKS_DEG = (0.0, 15.0, 30.0, 45.0, 60.0)  # bank breakpoints of the turn tables
 TABLE_ALTITUDE_M = 300.0  # altitude of the turn tables
@@ -79,7 +80,7 @@ def trim_level(
         fdm["ic/ve-kts"] = equivalent_airspeed_mps / KT_MPS
     fdm["ic/phi-rad"] = bank_rad
     fdm.run_ic()
-    fdm["propulsion/set-running"] = -1
+    start_engines(fdm)
     fdm["fcs/mixture-cmd-norm"] = mixture_for(fdm["atmosphere/sigma"])
     ok, _ = trim_quietly(fdm, mode=1 if bank_rad == 0.0 else 5)  # 5: steady turn
     if not ok or fdm["fcs/throttle-cmd-norm"] > 1.0:
