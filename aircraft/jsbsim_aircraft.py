@@ -4,8 +4,9 @@ The aircraft is one of the models shipped with the ``jsbsim`` package (``c172p``
 default, ``J3Cub``) or with this package (``skywalker``, a 2 kg UAV), trimmed in level
 still-air flight at construction, and flown by the inner-loop autopilot of
 ``aircraft/systems/formation_autopilot.xml``, which runs inside JSBSim (its loops at a
-half and a quarter of the physics rate). The lateral command is a track rate or, with ``VehicleCommand.bank_rad`` set, a bank-angle hold. Python only
-writes the command properties when a command arrives and reads the state after each
+half and a quarter of the physics rate). The lateral command is a track rate or, with
+``VehicleCommand.bank_rad`` set, a bank-angle hold. Python only writes the command
+properties when a command arrives and reads the state after each
 :meth:`JSBSimAircraft.advance`. How it works and how well: docs/aircraft.md.
 
 Positions are in the NED frame tangent to the ellipsoid at the home point
