@@ -7,7 +7,7 @@ airframe's envelope. Imports :mod:`contract` and the math of :mod:`guidance.law`
 
 from aircraft.autopilot_tuning import isa_density_ratio, speed_climb_gain, tuning_for, turbulence_floor_mps
 from aircraft.jsbsim_aircraft import JSBSimAircraft, TrimError
-from aircraft.jsbsim_loader import jsbsim_root, new_fdm, trim_quietly
+from aircraft.jsbsim_loader import jsbsim_root, new_fdm, start_engines, trim_quietly
 from aircraft.unicycle import DEFAULT_GLIDE_RATIO, Unicycle
 from aircraft.vehicle import MAX_SEED, Vehicle, VehicleCommand, VehicleState, clamp_request, steps_for
 
@@ -25,6 +25,7 @@ __all__ = [
     "jsbsim_root",
     "new_fdm",
     "speed_climb_gain",
+    "start_engines",
     "steps_for",
     "trim_quietly",
     "tuning_for",

@@ -57,7 +57,7 @@ def step_times(states, start_value: float, end_value: float, field: str) -> tupl
 
 def envelope_trim_cases():
     cases = []
-    for model in ("c172p", "J3Cub"):
+    for model in ("c172p", "J3Cub", "skywalker"):
         env = envelope_for(model)
         airspeeds = (env.min_airspeed_mps, 0.5 * (env.min_airspeed_mps + env.max_airspeed_mps), env.max_airspeed_mps)
         altitudes = (100.0, 1000.0, env.max_altitude_m)
