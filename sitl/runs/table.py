@@ -17,8 +17,8 @@ def table(summary: Summary) -> str:
     lines = [
         (f"{summary.mission}: {summary.formation_type}, {summary.sim_time_s:.1f} s simulated in "
          f"{summary.wall_time_s:.1f} s ({summary.real_time_factor or 0:.0f}x real time)"),
-        (f"{'vehicle':<13}{'parent':<13}{'aircraft':<10}{'min v':>8}{'stall':>8}{'final v':>9}{'err m':>9}"
-         f"{'rms m':>7}{'p95 m':>7}{'max m':>7}{'conv s':>8}{'failsafe':>9}"),
+        (f"{'vehicle':<13}{'parent':<13}{'aircraft':<10}{'min v':>7}{'stall':>6}{'final v':>8}{'err m':>9}"
+         f"{'rms m':>9}{'p95 m':>9}{'max m':>9}{'conv s':>7}{'failsafe':>9}"),
     ]
     for v in summary.vehicles:
         err, rms, p95, worst = (_figure(x) for x in (v.formation_error_final_m, v.formation_error_rms_m,
@@ -27,9 +27,9 @@ def table(summary: Summary) -> str:
         if v.parent is not None and v.convergence_time_s is None:
             conv = "never"
         lines.append(
-            f"{v.name:<12} {v.parent or '-':<12} {v.aircraft:<10}{v.min_airspeed_mps:8.2f}"
-            f"{v.stall_airspeed_mps:8.1f}{v.final_airspeed_mps:9.3f}{err:>9}{rms:>7}{p95:>7}{worst:>7}"
-            f"{conv:>8}{v.failsafe_s:9.1f}"
+            f"{v.name:<12} {v.parent or '-':<12} {v.aircraft:<10}{v.min_airspeed_mps:7.2f}"
+            f"{v.stall_airspeed_mps:6.1f}{v.final_airspeed_mps:8.3f}{err:>9}{rms:>9}{p95:>9}{worst:>9}"
+            f"{conv:>7}{v.failsafe_s:9.1f}"
         )
     w = summary.wind
     if w.speed_mps > 0 or w.turbulence != "none" or w.gusts:

@@ -252,3 +252,13 @@ def test_the_table_shows_the_settled_statistics_and_stays_narrow(tmp_path):
     wing = next(line for line in text.splitlines() if line.startswith("wing")).split()
     assert wing[-6:-2] == ["0.2", "0.2", "0.2", "0.2"]  # err, rms, p95, max; then conv s, failsafe
     assert max(len(line) for line in text.splitlines()[1:4]) < 110
+
+
+def test_the_table_keeps_small_errors_apart(tmp_path):
+    # a formed UAV's errors are millimetres: ".3g" prints 0.000977 (8 characters), which ran
+    # into its neighbour when the columns were 7 wide
+    mission = pair_mission(tmp_path)
+    write_sideslip_flight(tmp_path / "run", mission, lambda t: 0.000977)
+    text = table(summarize(mission, tmp_path / "run", wall_time_s=1.0))
+    wing = next(line for line in text.splitlines() if line.startswith("wing")).split()
+    assert wing[-6:-2] == ["0.000977"] * 4
