@@ -1,6 +1,7 @@
 """MAVLink on the wire, as both ends speak it: the ardupilotmega dialect imported one way,
-ArduPlane's mode numbers and roll-only attitude target, fast framing and decoding, MAVLink 2
-signing, UDP links and an in-memory datagram pipe. Knows nothing of vehicles or of the law.
+ArduPlane's mode numbers, roll-only attitude target and parameter names per version, fast
+framing and decoding, MAVLink 2 signing, UDP links and an in-memory datagram pipe. Knows
+nothing of vehicles or of the law.
 """
 
 from contract.wire.arduplane import (
@@ -11,6 +12,15 @@ from contract.wire.arduplane import (
     mode_name,
     mode_named,
     refusal,
+)
+from contract.wire.arduplane_parameters import (
+    DEFAULT_ROLL_LIMIT_DEG,
+    LATEST_STABLE,
+    MAX_STREAM_RATE_HZ,
+    STREAM_GROUPS,
+    VERSIONS,
+    ArduPlaneVersion,
+    arduplane_version,
 )
 from contract.wire.dialect import (
     AUTOPILOT_COMPONENT,
@@ -46,15 +56,21 @@ from contract.wire.udp import (
 
 __all__ = [
     "AUTOPILOT_COMPONENT",
+    "DEFAULT_ROLL_LIMIT_DEG",
     "FLOWN_BASE_MODE",
     "GUIDANCE_ADDRESS",
     "GUIDED_TIMEOUT_S",
+    "LATEST_STABLE",
     "LOCKSTEP_COMPONENT_ID",
     "LOCKSTEP_SYSTEM_ID",
     "MAX_DATAGRAM_BYTES",
+    "MAX_STREAM_RATE_HZ",
     "NEW_STREAM_WINDOW",
     "ROLL_ONLY_TYPE_MASK",
+    "STREAM_GROUPS",
+    "VERSIONS",
     "Address",
+    "ArduPlaneVersion",
     "Framer",
     "GuidanceEnd",
     "KeyFileError",
@@ -66,6 +82,7 @@ __all__ = [
     "UdpLink",
     "Verifier",
     "addressed",
+    "arduplane_version",
     "batch_packets",
     "check_exposure",
     "decode_datagram",

@@ -37,14 +37,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from contract import Envelope
-from contract.wire import mavlink
+from contract.wire import DEFAULT_ROLL_LIMIT_DEG, mavlink
 
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
 INT8 = mavlink.MAV_PARAM_TYPE_INT8
 INT16 = mavlink.MAV_PARAM_TYPE_INT16
 _INTEGER_TYPES = frozenset({INT8, INT16})
-#: ArduPlane's ROLL_LIMIT_DEG default, for an envelope without a bank limit.
-DEFAULT_ROLL_LIMIT_DEG = 45.0
 #: The bridge's NAVL1_LIM_BANK default, as a fraction of the roll limit.
 LOITER_BANK_FRACTION = 2.0 / 3.0
 #: TECS_CLMB_MAX's ArduPlane default, for an envelope without a climb limit.

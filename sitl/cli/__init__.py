@@ -1,6 +1,7 @@
 """The ``formation`` command line. Each subcommand lives in the module that owns its role
-and is imported only when it runs (:data:`COMMANDS`): ``formation guide`` loads the
-guidance alone, never the simulator, so it runs where JSBSim and Rerun are not installed.
+and is imported only when it runs (:data:`COMMANDS`): ``formation guide`` and
+``formation parm`` load the guidance alone, never the simulator, so they run where JSBSim
+and Rerun are not installed.
 
 A command module offers ``add_arguments(parser)`` and ``run(args) -> int``.
 """
@@ -26,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "validate": ("sitl.cli.validate", "check a mission file without flying it"),
     "sitl": ("sitl.cli.bridge", "host a mission's vehicles as MAVLink systems (the SITL bridge)"),
     "guide": ("guidance.command", "run the formation guidance against a MAVLink endpoint"),
+    "parm": ("guidance.parameters.command", "write each aircraft's ArduPlane parameter file (.parm) for a mission"),
     "run": ("sitl.cli.run", "fly a mission: bridge + guidance over MAVLink, tlogs and summary.json"),
     "plot": ("sitl.cli.plot", "write PNG figures of a run or campaign folder (needs the 'plot' extra)"),
     "campaign": ("sitl.campaign.command", ("fly every variant of a campaign file on Ray (needs the 'campaign' "
