@@ -1,7 +1,8 @@
 """The guidance runs where the simulator cannot be imported (docs/architecture.md): ``formation
 guide`` flies the default mission against ``formation sitl`` from a Python in which ``import
 jsbsim`` and ``import rerun`` fail, and a guide process imports no module of ``aircraft`` and
-of ``sitl`` only the command-line dispatcher (``python -X importtime`` lists what it loads)."""
+of ``sitl`` only the command-line dispatcher (``python -X importtime`` lists what it loads);
+``formation parm`` writes a parameter file there too."""
 
 import json
 import os
@@ -81,3 +82,15 @@ def test_a_simulator_command_without_the_simulator_says_which_extra_to_install(t
         assert result.returncode == 2, result.stderr
         assert result.stderr.strip() == (f"formation {command} needs jsbsim, which is not installed: "
                                          "pip install 'formation[sim]'")
+
+
+def test_formation_parm_writes_a_parameter_file_without_jsbsim_or_rerun(tmp_path):
+    mission = REPO_ROOT / "missions" / "circle_c172p.toml"
+    result = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "sitl.cli", "parm", str(mission), "--vehicle", "left"],
+        env=blocked_environment(tmp_path), capture_output=True, text=True, timeout=60, check=False, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "\nSYSID_THISMAV 2\n" in result.stdout
+    loaded = {line.split("|")[-1].strip() for line in result.stderr.splitlines() if line.startswith("import time:")}
+    assert "guidance.parameters.arduplane" in loaded
+    assert {m for m in loaded if m.split(".")[0] in ("aircraft", "sitl")} == {"sitl", "sitl.cli"}
