@@ -1,7 +1,7 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-MISSION ?= missions/circle_c172p.toml
+MISSION ?= missions/circle_skywalker.toml
 # Everything: the guidance alone is `pip install formation`, the simulator its `sim` extra.
 SIM := sim
 
