@@ -10,6 +10,7 @@ from guidance.mission.links import with_command_line
 from guidance.mission.load import load_mission, parse_mission
 from guidance.mission.reader import Reader, type_name
 from guidance.mission.schema import (
+    END_MODES,
     FAULT_KEYS,
     LINK_KEYS,
     PARENT_TIMEOUT_S,
@@ -25,6 +26,7 @@ from guidance.mission.schema import (
 from guidance.mission.tables import MAX_SEED, LeaderTable
 
 __all__ = [
+    "END_MODES",
     "FAULT_KEYS",
     "LINK_KEYS",
     "MAX_SEED",

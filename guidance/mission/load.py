@@ -151,4 +151,5 @@ def parse_mission(data: dict, path: str = "<mission>", turbulence_floor_mps: Air
         parent_timeout_s=header.parent_timeout_s,
         successor=leader.successor,
         wind_source=wind_source,
+        on_end=header.on_end,
     )

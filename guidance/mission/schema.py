@@ -3,7 +3,9 @@ the keys each TOML table accepts.
 
     [mission]   name, description, duration_s, tolerance_m, clock ("lockstep" | "realtime"), speedup,
                 min_separation_m (default: the fleet's largest wingspan, docs/formations.md),
-                parent_timeout_s (silence after which an aircraft is lost, docs/leader-loss.md)
+                parent_timeout_s (silence after which an aircraft is lost, docs/leader-loss.md),
+                on_end ("loiter" | "rtl" | "guided": the mode the guidance leaves every aircraft in
+                when the mission ends or the guidance stops; docs/mavlink.md)
     [rates]     physics_hz, guidance_hz, telemetry_hz (default: guidance_hz)
     [gains]     k1_mps, k2_rps, saturation ("radial" | "tanh" | "algebraic"), length_scale_m, hold_speed_mps
     [guidance]  wind_source ("auto" | "message" | "estimate" | "none" | "gusts": where the guidance
@@ -61,6 +63,12 @@ from guidance.motion import WindSource
 #: lost (docs/leader-loss.md).
 PARENT_TIMEOUT_S = 2.0
 
+#: [mission] on_end's values, and the default: the ArduPlane mode every aircraft is left in
+#: when the mission ends or the guidance stops ("guided" leaves it in GUIDED, circling its
+#: last guided point once its roll target lapses; docs/mavlink.md).
+END_MODES = ("loiter", "rtl", "guided")
+DEFAULT_ON_END = "loiter"
+
 UNICYCLE = "unicycle"
 #: The ArduPlane flight modes an aircraft may start in (the bridge flies these).
 START_MODES = ("LOITER", "GUIDED", "CIRCLE", "RTL")
@@ -69,6 +77,7 @@ DEFAULT_START_MODE = "LOITER"
 TOP_KEYS = {"mission", "rates", "gains", "guidance", "wind", "home", "sitl", "leader", "vehicles", "link", "faults"}
 MISSION_KEYS = {
     "name", "description", "duration_s", "tolerance_m", "clock", "speedup", "min_separation_m", "parent_timeout_s",
+    "on_end",
 }
 RATE_KEYS = {"physics_hz", "guidance_hz", "telemetry_hz"}
 GAIN_KEYS = {"k1_mps", "k2_rps", "saturation", "length_scale_m", "hold_speed_mps"}
@@ -188,7 +197,8 @@ class MissionTable:
     tolerance_m, m, the bridge's clock and its real-time speedup (dimensionless), the
     closest two flown vehicles may come, min_separation_m, m (None: the fleet's largest
     wingspan, :func:`guidance.mission.checks.default_min_separation_m`), and parent_timeout_s,
-    s: telemetry silence after which an aircraft is lost (:mod:`guidance.guide.liveness` says why 2 s)."""
+    s: telemetry silence after which an aircraft is lost (:mod:`guidance.guide.liveness` says why 2 s),
+    and on_end, one of :data:`END_MODES`: the mode every aircraft is left in at the end."""
 
     name: str
     duration_s: float
@@ -198,6 +208,7 @@ class MissionTable:
     speedup: float = 1.0
     min_separation_m: float | None = None
     parent_timeout_s: float = PARENT_TIMEOUT_S
+    on_end: str = DEFAULT_ON_END
 
 
 @dataclass(frozen=True)
@@ -209,7 +220,8 @@ class Mission:
     min_separation_m: the closest two flown vehicles may come at any time, m (0: no limit).
     parent_timeout_s: see :class:`MissionTable`. successor: who takes a lost flown root's
     place (None: its first child in file order; :mod:`guidance.law.reparent`). wind_source: where
-    the guidance takes each aircraft's wind ([guidance]; docs/formations.md).
+    the guidance takes each aircraft's wind ([guidance]; docs/formations.md). on_end: the
+    mode every aircraft is left in at the end (one of :data:`END_MODES`; see :attr:`end_mode`).
     """
 
     path: str
@@ -235,6 +247,13 @@ class Mission:
     parent_timeout_s: float = PARENT_TIMEOUT_S
     successor: str | None = None
     wind_source: WindSource = WindSource.AUTO
+    on_end: str = DEFAULT_ON_END
+
+    @property
+    def end_mode(self) -> str | None:
+        """The ArduPlane mode name every aircraft is switched to at the end ("LOITER", "RTL"),
+        None when ``on_end`` is "guided" (left in GUIDED: nothing is sent)."""
+        return None if self.on_end == "guided" else self.on_end.upper()
 
     @property
     def wind_ne_mps(self) -> tuple[float, float]:

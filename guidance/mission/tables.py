@@ -24,6 +24,7 @@ from guidance.law import (
 )
 from guidance.mission.reader import Reader, type_name
 from guidance.mission.schema import (
+    END_MODES,
     GAIN_KEYS,
     GUIDANCE_KEYS,
     GUST_KEYS,
@@ -98,7 +99,10 @@ def read_mission_table(r: Reader, data: dict, default_name: str) -> MissionTable
         separation_m = r.number(m, "min_separation_m", "mission", non_negative=True)
     timeout_s = r.number(m, "parent_timeout_s", "mission", default=field_default(MissionTable, "parent_timeout_s"),
                          positive=True)
-    return MissionTable(name, duration_s, description, tolerance_m, clock, speedup, separation_m, timeout_s)
+    default_end: str = field_default(MissionTable, "on_end")
+    on_end = r.string(m, "on_end", "mission", default=default_end, choices=END_MODES)
+    on_end = on_end if on_end in END_MODES else default_end  # a wrong value is already reported
+    return MissionTable(name, duration_s, description, tolerance_m, clock, speedup, separation_m, timeout_s, on_end)
 
 
 def read_rates(r: Reader, data: dict) -> Rates:
