@@ -88,15 +88,27 @@ class ArduPlane:
         name = arduplane_mode_name(custom_mode)
         return f"mode {custom_mode}" if name == str(custom_mode) else name
 
-    def engage(self, mav: mavlink.MAVLink, target: Target, attempt: int) -> list[Packet]:
+    def mode_number(self, name: str) -> int:
+        try:
+            return int(Mode[name])
+        except KeyError:
+            raise ValueError(f"ArduPlane has no mode called {name!r}") from None
+
+    def set_mode(self, mav: mavlink.MAVLink, target: Target, custom_mode: int, attempt: int) -> list[Packet]:
         data = _COMMAND_LONG.frame(
             mav, target.system, target.component, mavlink.MAV_CMD_DO_SET_MODE, min(attempt, 255),
-            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Mode.GUIDED, 0, 0, 0, 0, 0,
+            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode, 0, 0, 0, 0, 0,
         )
         return [Packet(data, mavlink.MAV_CMD_DO_SET_MODE)]
 
+    def set_mode_fallback(self, mav: mavlink.MAVLink, target: Target, custom_mode: int) -> list[Packet]:
+        return [Packet(_SET_MODE.frame(mav, target.system, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode))]
+
+    def engage(self, mav: mavlink.MAVLink, target: Target, attempt: int) -> list[Packet]:
+        return self.set_mode(mav, target, Mode.GUIDED, attempt)
+
     def engage_fallback(self, mav: mavlink.MAVLink, target: Target) -> list[Packet]:
-        return [Packet(_SET_MODE.frame(mav, target.system, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Mode.GUIDED))]
+        return self.set_mode_fallback(mav, target, Mode.GUIDED)
 
     def request_streams(self, mav: mavlink.MAVLink, target: Target, rates_hz: Mapping[int, float]) -> list[Packet]:
         return [

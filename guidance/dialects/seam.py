@@ -86,6 +86,16 @@ class OutputDialect(Protocol):
     def mode_name(self, custom_mode: int) -> str:
         """The mode's name, for reports."""
 
+    def mode_number(self, name: str) -> int:
+        """The custom_mode of the mode called ``name`` (ValueError for none)."""
+
+    def set_mode(self, mav: mavlink.MAVLink, target: Target, custom_mode: int, attempt: int) -> list[Packet]:
+        """Ask for mode ``custom_mode`` (``attempt`` counts from 0); its COMMAND_ACK answers it."""
+
+    def set_mode_fallback(self, mav: mavlink.MAVLink, target: Target, custom_mode: int) -> list[Packet]:
+        """Ask for it the other way (no COMMAND_ACK: the HEARTBEAT shows it), when the first
+        way is not supported."""
+
     def engage(self, mav: mavlink.MAVLink, target: Target, attempt: int) -> list[Packet]:
         """Ask for the commandable mode (``attempt`` counts from 0)."""
 

@@ -2,7 +2,8 @@
 links (pymavlink connection strings, one for all aircraft or one per aircraft), one session
 per autopilot (handshake, parameters, mode, acknowledgements), what it reads of each
 aircraft, each sample's age and the prediction to when the command acts, who is alive and
-the re-parented formation, the per-tick GUIDED commands, and what it records.
+the re-parented formation, the per-tick GUIDED commands, the end of the flight (every
+aircraft it holds switched to the mission's end mode), and what it records.
 Imports :mod:`guidance.law`, :mod:`guidance.motion`, :mod:`guidance.mission`,
 :mod:`guidance.dialects` and :mod:`contract`; never ``sitl``, ``aircraft``, JSBSim or Rerun.
 """
@@ -10,6 +11,7 @@ Imports :mod:`guidance.law`, :mod:`guidance.motion`, :mod:`guidance.mission`,
 from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError, Phase, Timing
 from guidance.guide.client import GuidanceClient
 from guidance.guide.commands import AircraftOutput, AirspeedRule, AirspeedSender
+from guidance.guide.ending import AircraftEnd, EndOutcome, EndReason, EndResult
 from guidance.guide.latency import DELAY_BOUND_S, STALE_S, LatencyCompensation
 from guidance.guide.links import (
     ConnectPlan,
@@ -43,11 +45,15 @@ __all__ = [
     "STALE_S",
     "TRACK_RATE_WINDOW_S",
     "UNSEEN_SOURCE",
+    "AircraftEnd",
     "AircraftOutput",
     "AircraftTelemetry",
     "AirspeedRule",
     "AirspeedSender",
     "ConnectPlan",
+    "EndOutcome",
+    "EndReason",
+    "EndResult",
     "FastUdpLink",
     "GuidanceClient",
     "GuideRecorder",

@@ -55,13 +55,15 @@ def command_name(command: int) -> str:
 
 class Phase(StrEnum):
     """Where a session is: waiting for a HEARTBEAT, reading parameters and streams, asking
-    for the mode, commanding, or released by someone else."""
+    for the mode, commanding, released by someone else, or ending (being switched to the
+    end mode, :mod:`guidance.guide.ending`)."""
 
     HEARTBEAT = "heartbeat"
     CONFIGURE = "configure"
     ENGAGE = "engage"
     COMMANDING = "commanding"
     RELEASED = "released"
+    ENDING = "ending"
 
 
 class HandshakeError(RuntimeError):
@@ -184,6 +186,18 @@ class AutopilotSession:
         """Whether the guidance commands this aircraft now."""
         return self.phase is Phase.COMMANDING
 
+    @property
+    def taken(self) -> bool:
+        """Whether the guidance holds this aircraft, or has asked for the commanded mode to:
+        the aircraft the end of the flight switches to the end mode."""
+        asking = self.phase is Phase.ENGAGE and self._engage_asked and self._refusal is None
+        return self.phase is Phase.COMMANDING or asking
+
+    def end(self, now_s: float) -> None:
+        """Stop commanding and asking: the end of the flight has the aircraft from now on
+        (its HEARTBEATs still update :attr:`mode`)."""
+        self._enter(Phase.ENDING, now_s)
+
     def describe(self) -> str:
         return f"{self.name} (system {self.system_id})"
 
@@ -219,6 +233,9 @@ class AutopilotSession:
             self.dialect = dialect
             self.target = Target(self.system_id, heartbeat._header.srcComponent)
             self._enter(Phase.CONFIGURE, now_s)
+        if self.phase is Phase.ENDING:
+            self.mode = heartbeat.custom_mode
+            return
         was_commandable = self.mode is not None and self.dialect.is_commandable(self.mode)
         commandable = self.dialect.is_commandable(heartbeat.custom_mode)
         if self.phase is Phase.COMMANDING and not commandable and not self._overdue(now_s, MODE_SETTLE_S):

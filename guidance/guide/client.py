@@ -29,10 +29,11 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from contract import LOCKSTEP_SPIN_S, Clock, coordinated_turn_rate_rps
+from contract import LOCKSTEP_SPIN_S, Clock, coordinated_turn_rate_rps, tick_count
 from contract.wire import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, GuidanceEnd, batch_packets, framer, mavlink
 from guidance.guide.autopilot import AutopilotSession, HandshakeError, Phase, Timing
 from guidance.guide.commands import AircraftOutput, AirspeedRule
+from guidance.guide.ending import AircraftEnd, EndOutcome, EndReason, EndResult
 from guidance.guide.flown import FlownAircraft, GuideClock
 from guidance.guide.latency import LatencyCompensation
 from guidance.guide.links import ConnectPlan, FastUdpLink, PymavlinkLink, open_link, plan_connections, wait_any
@@ -90,6 +91,7 @@ class GuidanceClient:
         self._idle_timeout_s = idle_timeout_s
         self._rule = airspeed_rule or AirspeedRule()
         timing = timing or Timing()
+        self._mission_ticks = tick_count(mission.duration_s, mission.rates.guidance_hz)
         self._controller = FormationController(mission.formation)
         self._latency = LatencyCompensation()
         self._root = mission.tree.root.name
@@ -127,7 +129,19 @@ class GuidanceClient:
         # vehicle (a unicycle) has no inner loop: what it flies is what is measured, exactly.
         self._flying: dict[str, tuple[float, float]] = {}
         self._ideal = {v.name for v in mission.vehicles if v.aircraft == UNICYCLE}
+        self._stop_reason: str | None = None  # why the guidance was asked to stop (a signal's name)
+        self._pending_tick: tuple[int, int] | None = None  # the lockstep tick the end starts with
+        self._ends: dict[str, AircraftEnd] = {}  # per aircraft being switched to the end mode
 
+    def request_stop(self, why: str) -> None:
+        """Ask :meth:`run` to end the flight now (from a signal handler): every aircraft it
+        holds is switched to the end mode first. ``why`` says what asked (e.g. SIGTERM)."""
+        self._stop_reason = why
+
+    @property
+    def stop_requested(self) -> bool:
+        """Whether :meth:`request_stop` has been called."""
+        return self._stop_reason is not None
     @property
     def local_port(self) -> int | None:
         """The UDP port the first link receives on (None for a link that is not plain UDP)."""
@@ -204,6 +218,12 @@ class GuidanceClient:
         ack = aircraft.session.on_message(m, self._time_s)
         if ack is not None and aircraft.output is not None:
             aircraft.output.on_ack(ack.command, ack.result == mavlink.MAV_RESULT_ACCEPTED)
+        end = self._ends.get(aircraft.name)
+        if end is not None:
+            if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT and header.srcComponent == end.target.component:
+                end.on_heartbeat(m.custom_mode, self._time_s)
+            elif ack is not None and ack.result is not None and ack.command == mavlink.MAV_CMD_DO_SET_MODE:
+                end.on_ack(ack.result, self._time_s)
         return None
 
     # --- guidance --------------------------------------------------------------------------
@@ -303,13 +323,24 @@ class GuidanceClient:
     # --- the loop --------------------------------------------------------------------------
 
     def run(self) -> GuideResult:
-        """Fly until the mission's duration, the bridge's end, or silence; raises HandshakeError
-        (after writing guidance.json) for an aircraft that cannot be flown."""
+        """Fly until the mission's duration, the bridge's end, a stop (:meth:`request_stop`,
+        KeyboardInterrupt) or silence, then switch every aircraft it holds to the mission's
+        end mode (:mod:`guidance.guide.ending`); raises HandshakeError (after the same end and
+        writing guidance.json) for an aircraft that cannot be flown."""
         wall_start = time.perf_counter()
         try:
-            self._loop()
+            try:
+                reason = self._loop()
+            except KeyboardInterrupt:
+                self._stop_reason = self._stop_reason or "KeyboardInterrupt"
+                reason = EndReason.SIGNAL
+            except HandshakeError as err:
+                self.result.error = str(err)
+                self._finish(EndReason.ERROR)  # the others it holds are not left in GUIDED
+                raise
+            self._finish(reason)
         except Exception as err:
-            self.result.error = str(err)
+            self.result.error = self.result.error or str(err)
             raise
         finally:
             self.close()
@@ -317,7 +348,8 @@ class GuidanceClient:
             self._write()
         return self.result
 
-    def _loop(self) -> None:
+    def _loop(self) -> EndReason:
+        """The flight, until the reason it ends."""
         tick_s = 1.0 / self.mission.rates.guidance_hz
         scale = self.mission.speedup if self.mission.clock is Clock.REALTIME else 1.0
         last_heard = last_heartbeat = last_lockstep = -math.inf
@@ -325,6 +357,8 @@ class GuidanceClient:
         self._send_heartbeats()
         last_heartbeat = last_heard = time.perf_counter()
         while True:
+            if self._stop_reason is not None:
+                return EndReason.SIGNAL
             now = time.perf_counter()
             lockstep_live = now - last_lockstep < 1.0
             if not lockstep_live and now - last_heartbeat >= 1.0:
@@ -342,11 +376,14 @@ class GuidanceClient:
                 last_heard = now
             elif now - last_heard > self._idle_timeout_s:
                 self.result.lost_contact = self._last_tick_s < self.mission.duration_s - tick_s
-                return
+                return EndReason.LINK_LOST
             if tick is not None and self._clock is not GuideClock.OWN:
                 if self._clock is None:
                     self._mav.seq = 0  # how many heartbeats went before the first tick is the machine's business
                 self._clock, last_lockstep = GuideClock.LOCKSTEP, now
+                if round(tick[0] * self.mission.rates.guidance_hz / 1e9) >= self._mission_ticks:
+                    self._pending_tick = tick  # the simulator flies on past the mission for its end
+                    return EndReason.MISSION
                 self._lockstep_tick(*tick)
             elif self._clock is None and self._probe_over(now):
                 self._clock, own_start = GuideClock.OWN, now
@@ -355,8 +392,10 @@ class GuidanceClient:
                 if index * tick_s > self._last_tick_s + 1e-9:
                     for link, packets in self._step(index * tick_s).items():
                         self._send(link, packets)
-            if self.result.ended_by_bridge or self._last_tick_s >= self.mission.duration_s - 0.5 * tick_s:
-                return
+            if self.result.ended_by_bridge:
+                return EndReason.BRIDGE
+            if self._last_tick_s >= self.mission.duration_s - 0.5 * tick_s:
+                return EndReason.MISSION
 
     def _own_index(self, now: float, own_start: float, scale: float) -> int:
         return int(math.floor((now - own_start) * scale * self.mission.rates.guidance_hz + 1e-9))
@@ -374,6 +413,100 @@ class GuidanceClient:
             packets = heartbeat + out.get(link, []) + answer
             if packets:
                 self._send(link, packets)
+
+    # --- the end ----------------------------------------------------------------------------
+
+    def _finish(self, reason: EndReason) -> None:
+        """Switch every aircraft the guidance holds to the mission's end mode, and record
+        each one's outcome (:mod:`guidance.guide.ending`)."""
+        mode = self.mission.end_mode
+        self.result.end_reason = reason.value
+        self.result.end_mode = mode
+        self.result.stopped_by = self._stop_reason
+        start_s = self._last_tick_s if self._pending_tick is None else self._pending_tick[0] / 1e9
+        start_s = max(start_s, self._time_s, 0.0)
+        for name, aircraft in self._aircraft.items():
+            session = aircraft.session
+            if mode is not None and session.dialect is not None and session.taken:
+                session.end(start_s)
+                self._ends[name] = AircraftEnd(session.dialect, session.target, mode, session.timing, start_s)
+        if self._ends:
+            self._time_s = start_s
+            self._end_loop(reason, start_s)
+        elif self._pending_tick is not None:  # nothing to switch: the tick is answered all the same
+            self._end_tick(start_s, self._pending_tick)
+        for name, aircraft in self._aircraft.items():
+            session = aircraft.session
+            end = self._ends.get(name)
+            if end is not None:
+                session.expire(math.inf)  # what is still unanswered at the end stays so
+                outcome = end.outcome
+            else:
+                result = EndResult.LEFT if mode is None and session.taken else EndResult.NOT_OURS
+                outcome = EndOutcome(None, result.value)
+                if session.mode is not None and session.dialect is not None:
+                    outcome.heartbeat_mode = session.dialect.mode_name(session.mode)
+            self.result.end[name] = asdict(outcome)
+
+    def _end_loop(self, reason: EndReason, start_s: float) -> None:
+        """Send the end requests until every aircraft's end is settled: on the lockstep ticks
+        while they come (answering each, so the simulator flies the end), else on the wall
+        clock from the last one (times the speed-up of a sped-up real-time simulator)."""
+        scale = self.mission.speedup if self.mission.clock is Clock.REALTIME else 1.0
+        tick, self._pending_tick = self._pending_tick, None
+        lockstep = self._clock is GuideClock.LOCKSTEP and reason not in (EndReason.LINK_LOST, EndReason.BRIDGE)
+        last_tick_wall = wall_ref = time.perf_counter()
+        time_ref = start_s
+        last_heartbeat = -math.inf
+        stepped = False
+        while True:
+            now = time.perf_counter()
+            if tick is not None:
+                time_s = max(tick[0] / 1e9, time_ref)
+                self._end_tick(time_s, tick)
+                last_tick_wall, wall_ref, time_ref = now, now, time_s
+                stepped = True
+            elif not (lockstep and now - last_tick_wall < 1.0):
+                time_s = time_ref + (now - wall_ref) * scale
+                if now - last_heartbeat >= 1.0:
+                    self._send_heartbeats()
+                    last_heartbeat = now
+                for link, packets in self._end_step(time_s).items():
+                    self._send(link, packets)
+                stepped = True
+            if all(end.settled for end in self._ends.values()):
+                return
+            if self.result.ended_by_bridge and stepped:  # nobody is left to answer
+                for end in self._ends.values():
+                    end.give_up(self._time_s)
+                return
+            wait_any(self._links, 0.05, LOCKSTEP_SPIN_S if lockstep else 0.0)
+            tick = self._receive()
+            if not lockstep:
+                tick = None
+
+    def _end_tick(self, time_s: float, tick: tuple[int, int]) -> None:
+        """Answer one lockstep tick of the end: heartbeat, the end requests, the TIMESYNC answer."""
+        tick_ns, tick_link = tick
+        heartbeat = self._sim_heartbeat(time_s)
+        out = self._end_step(time_s)
+        for link in range(len(self._links)):
+            answer = [_TIMESYNC.frame(self._mav, tick_ns, tick_ns)] if link == tick_link else []
+            packets = heartbeat + out.get(link, []) + answer
+            if packets:
+                self._send(link, packets)
+
+    def _end_step(self, time_s: float) -> dict[int, list[bytes]]:
+        """The end requests due at ``time_s``, per link."""
+        self._time_s = time_s
+        out: dict[int, list[bytes]] = defaultdict(list)
+        for name, end in self._ends.items():
+            aircraft = self._aircraft[name]
+            aircraft.session.expire(time_s)
+            packets = end.step(self._mav, time_s)
+            aircraft.session.expect(packets, time_s)
+            out[aircraft.link] += [p.data for p in packets]
+        return out
 
     def _record_final_links(self) -> None:
         """The record's last row, the state after the last tick (which no tick records), gets

@@ -56,7 +56,12 @@ class GuideResult:
     end (None: the acting root, or lost; ``(profile)``: the root's continued profile).
     endpoint went silent before the end. signing_dropped: with a signing key, the packets
     received that were dropped unverified, by reason (``unsigned``, ``bad_signature``,
-    ``replayed``, ``garbage``; docs/security.md).
+    ``replayed``, ``garbage``; docs/security.md). end_reason: why the flight ended
+    (:class:`guidance.guide.ending.EndReason`: mission, bridge, signal, link_lost, error);
+    end_mode: the mode every aircraft was switched to (None: left in GUIDED); stopped_by:
+    the signal that stopped it, if one did; end: per aircraft, how its end went
+    (:class:`guidance.guide.ending.EndOutcome`: mode, result, attempts, settled_s, answer,
+    heartbeat_mode).
     """
 
     ticks: int = 0
@@ -83,6 +88,10 @@ class GuideResult:
     events: list[dict[str, Any]] = field(default_factory=list)
     final_parents: dict[str, str | None] = field(default_factory=dict)
     signing_dropped: dict[str, int] = field(default_factory=dict)
+    end_reason: str | None = None
+    end_mode: str | None = None
+    stopped_by: str | None = None
+    end: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def note_signing_drops(self, links: Iterable[Any]) -> None:
         """Set :attr:`signing_dropped` to the sum over ``links`` (each with a ``signing_dropped``)."""

@@ -2,6 +2,7 @@
 (heartbeat, parameters, streams, GUIDED), what it sends each tick, a mode change made by
 someone else, an aircraft that will not go, and TIMESYNCs that are not ticks."""
 
+import dataclasses
 import json
 import math
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 from arduplane_fake import (
     GUIDED,
+    LOITER,
     OLD_PARAMS,
     ROOT,
     RTL,
@@ -30,7 +32,7 @@ def attitude_targets(fake: FakeArduPlane, system: int) -> list[tuple[int, object
 
 
 def test_startup_reads_parameters_asks_for_streams_and_switches_to_guided(tmp_path):
-    mission = short_paper_mission()
+    mission = dataclasses.replace(short_paper_mission(), on_end="guided")  # the start alone: left in GUIDED
     fake = FakeArduPlane(mission)
     client = fly(mission, fake, tmp_path)
     hz = mission.rates.telemetry_hz
@@ -137,18 +139,22 @@ def test_an_aircraft_taken_out_of_guided_is_left_alone_and_its_child_carries_on(
     with np.load(tmp_path / "guidance.npz") as g:
         n = list(g["names"]).index("v1")
         assert np.isnan(g["commanded_bank_rad"][seen_tick:, n]).all()
-        assert np.isfinite(g["commanded_airspeed_mps"][seen_tick:, list(g["names"]).index("v2")]).all()
+        # to the last tick; the record's last row is the state after it, which no tick records
+        assert np.isfinite(g["commanded_airspeed_mps"][seen_tick:-1, list(g["names"]).index("v2")]).all()
 
 
 def test_an_autopilots_own_timesync_is_not_a_tick(tmp_path):
     mission = short_paper_mission()
     fake = FakeArduPlane(mission, extra_timesync=True)
     client = fly(mission, fake, tmp_path)
-    ticks_ns = [int(round(k * 1000 / fake.hz)) * 1_000_000 for k in range(fake.ticks)]
+    answered = len(fake.sent("TIMESYNC"))  # the mission's ticks, then those of its end
+    assert answered > fake.ticks
+    ticks_ns = [int(round(k * 1000 / fake.hz)) * 1_000_000 for k in range(answered)]
     answers = [m for _, m in fake.sent("TIMESYNC")]
     assert [m.ts1 for m in answers] == ticks_ns  # one answer per lockstep tick, none to the autopilot's 777
     assert all(m.tc1 == m.ts1 for m in answers)
-    assert client.result.autopilot_timesync_requests == fake.ticks
+    # one with every burst; the fake stops after its last, unanswered in its record
+    assert client.result.autopilot_timesync_requests == answered + 1
     assert client.result.clock == "lockstep" and client.result.ticks == fake.ticks
 
 
@@ -159,7 +165,7 @@ def test_without_lockstep_ticks_the_guidance_runs_on_its_own_clock(tmp_path):
     client = fly(mission, fake, tmp_path)
     assert client.result.clock == "own"
     assert client.result.ticks > 0 and client.result.sim_time_s == pytest.approx(mission.duration_s)
-    assert all(a.mode == GUIDED for a in fake.aircraft.values())
+    assert all(a.mode == LOITER for a in fake.aircraft.values())  # switched at the end, on its own clock
     assert all(attitude_targets(fake, sid) for sid in fake.aircraft)
     assert not [m for _, m in fake.sent("TIMESYNC")]  # nothing to answer
 
@@ -199,7 +205,7 @@ def test_guidance_npz_records_the_airspeed_in_force_and_what_the_law_was_given(t
         for k in range(fake.ticks):
             held = speeds.get(k, held)
             assert sent_v[k, n] == held or (math.isnan(held) and math.isnan(sent_v[k, n])), (name, k)
-        assert np.isfinite(measured_v[:, n]).all() and np.isfinite(measured_w[:, n]).all()
+        assert np.isfinite(measured_v[:-1, n]).all() and np.isfinite(measured_w[:-1, n]).all()  # all but the last row
     # the root flies a steady 0.05 rad/s turn: its track rate, once the window has filled
     root = names.index("v0")
-    assert measured_w[-20:, root] == pytest.approx(0.05, rel=1e-5)
+    assert measured_w[-21:-1, root] == pytest.approx(0.05, rel=1e-5)

@@ -68,9 +68,18 @@ class FakeAircraft:
 
 class FakeArduPlane:
     """Aircraft on one UDP port, ticked in lockstep (TIMESYNC from system 1, component 25)
-    or on the wall clock (``lockstep=False``, no TIMESYNC at all)."""
+    or on the wall clock (``lockstep=False``, no TIMESYNC at all).
 
-    def __init__(self, mission, params=None, refuse_guided=(), lockstep=True, extra_timesync=False) -> None:
+    Like the bridge, it flies on past the mission's duration while any aircraft is in
+    GUIDED (up to ``END_WINDOW_S``) when the mission has an end mode, so the guidance can
+    switch them: it stops after the first HEARTBEAT burst with none in GUIDED.
+    refuse_end, ignore_end: systems that answer a DO_SET_MODE to any mode but GUIDED with
+    FAILED, or not at all (and stay where they are)."""
+
+    END_WINDOW_S = 10.0
+
+    def __init__(self, mission, params=None, refuse_guided=(), lockstep=True, extra_timesync=False,
+                 refuse_end=(), ignore_end=()) -> None:
         self.hz = mission.rates.guidance_hz
         self.aircraft = {
             mission.system_id(v.name): FakeAircraft(mission.system_id(v.name), v.north_m, v.east_m,
@@ -81,7 +90,9 @@ class FakeArduPlane:
         self.refuse_guided = set(refuse_guided)
         self.lockstep = lockstep
         self.extra_timesync = extra_timesync
-        self.ticks = int(round(mission.duration_s * self.hz)) + 1
+        self.ticks = int(round(mission.duration_s * self.hz))  # the mission's, as the bridge's n_ticks
+        self.end_ticks = 0 if mission.end_mode is None else int(round(self.END_WINDOW_S * self.hz))
+        self.refuse_end, self.ignore_end = set(refuse_end), set(ignore_end)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
         self.sock.settimeout(0.05)
@@ -97,11 +108,12 @@ class FakeArduPlane:
         self.events: dict[int, object] = {}  # tick -> action(fake), run before that tick's burst
         self.started = False  # the first burst went out: what comes after is the lockstep exchange
         self.stopping = False
+        self.silent = False  # True: it still hears and obeys, but nothing it sends gets through
         self.thread = threading.Thread(target=self._run, daemon=True)
 
     # --- wire
     def send(self, data: bytes) -> None:
-        if self.peer is not None:
+        if self.peer is not None and not self.silent:
             self.sock.sendto(data, self.peer)
 
     def _ack(self, sid, msg, command, result) -> bytes:
@@ -147,8 +159,12 @@ class FakeArduPlane:
         if kind == "PARAM_REQUEST_READ" and msg.param_id in self.params:
             self.send(_pack(mav, apm.MAVLink_param_value_message(
                 msg.param_id.encode(), self.params[msg.param_id], apm.MAV_PARAM_TYPE_REAL32, len(self.params), 0)))
+        elif kind == "COMMAND_LONG" and msg.command == apm.MAV_CMD_DO_SET_MODE and int(msg.param2) != GUIDED \
+                and sid in self.ignore_end:
+            pass
         elif kind == "COMMAND_LONG" and msg.command == apm.MAV_CMD_DO_SET_MODE:
-            ok = int(msg.param1) & apm.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and sid not in self.refuse_guided
+            refused = self.refuse_guided if int(msg.param2) == GUIDED else self.refuse_end
+            ok = int(msg.param1) & apm.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and sid not in refused
             if ok:
                 a.mode = int(msg.param2)
             self.send(self._ack(sid, msg, msg.command, apm.MAV_RESULT_ACCEPTED if ok else apm.MAV_RESULT_FAILED))
@@ -205,14 +221,20 @@ class FakeArduPlane:
         deadline = time.monotonic() + 10.0
         while self.peer is None and time.monotonic() < deadline:  # the client speaks first
             self._drain(time.monotonic() + 0.05)
-        for tick in range(self.ticks):
+        for tick in range(self.ticks + 1 + self.end_ticks):  # tick `ticks` is the mission's end
             self.tick = tick
             if self.stopping:
                 return
             if self.tick in self.events:
                 self.events[self.tick](self)
+            if self.silent:  # no ticks, no answers: it flies on the wall clock and obeys what it hears
+                self._drain(time.monotonic() + 1.0 / self.hz)
+                continue
             self.send(self._burst())
             self.started = True
+            if tick >= self.ticks and self.end_ticks and tick % int(self.hz) == 0 \
+                    and all(a.mode != GUIDED for a in self.aircraft.values()):
+                return  # the end's HEARTBEATs are out
             if self.lockstep and not self._drain(time.monotonic() + 5.0):
                 return  # the client stopped answering
             if not self.lockstep:
