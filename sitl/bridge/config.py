@@ -43,6 +43,10 @@ class BridgeConfig:
     or "RTL"), in vehicle order; empty: LOITER for every vehicle.
     link: every aircraft's radio (:mod:`sitl.radio.radio`; the default is perfect);
     faults: what happens to which aircraft when (:mod:`sitl.bridge.faults`).
+    end_mode: the mode the guidance switches every aircraft to when the mission ends
+    ("LOITER" or "RTL", the mission's on_end; None: none, the run ends at duration_s). With
+    one the bridge flies on past duration_s, up to end_window_s, until every aircraft is in
+    it and a HEARTBEAT has shown it; those ticks are not in the truth record.
     """
 
     duration_s: float
@@ -65,6 +69,8 @@ class BridgeConfig:
     start_modes: tuple[str, ...] = ()
     link: LinkModel = field(default_factory=LinkModel)
     faults: tuple[Fault, ...] = ()
+    end_mode: str | None = None
+    end_window_s: float = 10.0
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:
@@ -105,6 +111,13 @@ class BridgeConfig:
                 mode_named(mode)
             except ValueError as error:
                 raise ValueError(f"BridgeConfig.start_modes: {error}") from None
+        if self.end_mode is not None:
+            try:
+                mode_named(self.end_mode)
+            except ValueError as error:
+                raise ValueError(f"BridgeConfig.end_mode: {error}") from None
+        if not (math.isfinite(self.end_window_s) and self.end_window_s >= 0):
+            raise ValueError(f"BridgeConfig.end_window_s must be a finite time >= 0, got {self.end_window_s!r}")
         if not isinstance(self.link, LinkModel):
             raise ValueError(f"BridgeConfig.link must be a LinkModel, got {self.link!r}")
         faults = tuple(self.faults)

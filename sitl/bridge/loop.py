@@ -21,7 +21,14 @@ tick k, at simulation time t_k = k / guidance_hz, the bridge
 
 After the last tick it sends a last telemetry burst (t = duration) without TIMESYNC and
 with a ``mission end`` STATUSTEXT, shows that final state to the observers, and writes
-its records (:mod:`sitl.records.records`). A TIMESYNC request (tc1 = 0) from anyone else is
+its records (:mod:`sitl.records.records`). With an end mode (the mission's on_end,
+``BridgeConfig.end_mode``) the tick at t = duration is shown to the observers as that final
+state, and the bridge flies on, tick by tick as before, while the guidance switches every
+aircraft to the end mode: until, after a burst, every aircraft is in it (its HEARTBEAT,
+sent at once on the change, was in that burst or an earlier one), or for end_window_s at
+most. Those ticks are not shown to the observers (the truth record ends at duration, as
+without an end mode), no faults start or end in them, and the failsafe is not counted;
+the ``mission end`` burst follows them. A TIMESYNC request (tc1 = 0) from anyone else is
 answered from system 1's autopilot with tc1 = the simulation time in ns
 (``GCS_MAVLINK::handle_timesync``). docs/mavlink.md is the contract.
 
@@ -151,9 +158,13 @@ class Bridge:
             self._observers.watch(self._records.truth)
         wall_start_s = time.monotonic()
         self._clock.start(wall_start_s)
+        end_ticks = 0
         try:
             ticks = self._fly_ticks()
-            self._end(ticks)
+            past = config.end_mode is not None and ticks == config.n_ticks
+            if past:
+                end_ticks = self._fly_end(ticks)
+            self._end(ticks + end_ticks, observe=not past)
         finally:
             wall_time_s = time.monotonic() - wall_start_s
             self._close()
@@ -165,6 +176,8 @@ class Bridge:
             failsafe_s={s.name: self._failsafe.seconds[s.index] for s in self._systems},
             failsafe_entries={s.name: self._failsafe.entries[s.index] for s in self._systems},
             events=list(self.events),
+            final_modes={s.name: s.mode.name for s in self._systems},
+            end_s=end_ticks / config.guidance_hz,
         )
         if self._records is not None:
             self._records.write_result(result)
@@ -187,13 +200,38 @@ class Bridge:
             self._advance(config.tick_s)
         return config.n_ticks
 
-    def _end(self, ticks: int) -> None:
-        """The last burst, at the time reached after ``ticks`` ticks."""
+    def _fly_end(self, ticks: int) -> int:
+        """The ticks flown past the mission, from tick ``ticks`` (t = duration, shown to the
+        observers as the final state), for the guidance's switch to the end mode; returns
+        how many were flown to the end (module docstring)."""
+        config = self.config
+        end_mode = mode_named(config.end_mode) if config.end_mode is not None else None
+        window = int(round(config.end_window_s * config.guidance_hz))
+        for j in range(window):
+            if self._stop.is_set():
+                return j
+            k = ticks + j
+            self._begin_tick(k / config.guidance_hz)
+            self._send_burst(k, timesync=self._clock.sends_timesync)
+            if j == 0:
+                self._observe()
+            if all(s.mode is end_mode for s in self._systems):
+                return j  # this burst carried what shows it
+            self._waited(self._clock.serve(k, self._inbox))
+            self._deliver_held()
+            self._command(failsafe=False)
+            self._advance(config.tick_s, failsafe=False)
+        return window
+
+    def _end(self, ticks: int, observe: bool = True) -> None:
+        """The last burst, at the time reached after ``ticks`` ticks; shown to the observers
+        unless the end's first tick already was (``observe`` False)."""
         self._begin_tick(ticks / self.config.guidance_hz)
         for system in self._systems:
             system.pending.append(statustext(mavlink.MAV_SEVERITY_INFO, "mission end"))
         self._send_burst(ticks, timesync=False, on_air=False)  # so a client hears the end
-        self._observe()
+        if observe:
+            self._observe()
         self._reporter.record(self._tick.time_s, None, "mission_end", f"mission end at {self._tick.time_s:.3f} s")
 
     def _close(self) -> None:
@@ -324,14 +362,17 @@ class Bridge:
             self._reporter.report(self._tick.time_s, None, wait.missed.value,
                                   f"no lockstep answer within {wait.timeout_s:g} s wall", rate_limited=True)
 
-    def _command(self) -> None:
-        """Every autopilot's command for the tick; who flies a forced attitude now."""
+    def _command(self, failsafe: bool = True) -> None:
+        """Every autopilot's command for the tick; who flies a forced attitude now (not
+        counted with ``failsafe`` False: the ticks past the mission)."""
         time_s, tick_s = self._tick.time_s, self.config.tick_s
         for system in self._systems:
             flown = system.fly(time_s, tick_s)
             if flown.clamped:
                 self._reporter.report(time_s, system, "clamp", clamp_text(system.request, flown),
                                       rate_limited=True, statustext=False)
+        if not failsafe:
+            return
         changes = self._failsafe.update([s.autopilot.commanded(time_s) for s in self._systems])
         for index, change in changes:
             system = self._systems[index]
@@ -341,10 +382,11 @@ class Bridge:
                 text = "attitude targets flown again"
             self._reporter.record(time_s, system, change.value, text)
 
-    def _advance(self, tick_s: float) -> None:
+    def _advance(self, tick_s: float, failsafe: bool = True) -> None:
         for system in self._systems:
             system.advance(tick_s)
-        self._failsafe.advanced(tick_s)
+        if failsafe:
+            self._failsafe.advanced(tick_s)
 
     # ---- incoming ------------------------------------------------------------------
 

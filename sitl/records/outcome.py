@@ -126,7 +126,10 @@ class BridgeResult:
     GUIDED without a SET_ATTITUDE_TARGET for GUIDED_TIMEOUT (before the first target, the
     run's start counts as one); failsafe_entries: how often each vehicle passed into that
     state (:mod:`sitl.arduplane.failsafe`). A vehicle commanded within GUIDED_TIMEOUT of the
-    start and every tick after has 0 s.
+    start and every tick after has 0 s; both are of the mission's duration, not of the ticks
+    flown past it for the mission's end. final_modes: each vehicle's flight mode when the
+    run ended; end_s: simulated seconds flown past the mission's duration for its end
+    (BridgeConfig.end_mode), included in sim_time_s.
     """
 
     sim_time_s: float
@@ -136,6 +139,8 @@ class BridgeResult:
     failsafe_s: dict[str, float]
     failsafe_entries: dict[str, int]
     events: list[BridgeEvent]
+    final_modes: dict[str, str] = field(default_factory=dict)
+    end_s: float = 0.0
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -57,6 +57,7 @@ def bridge_config(
         start_modes=tuple(v.mode for v in mission.vehicles),
         link=link,
         faults=faults,
+        end_mode=mission.end_mode,
     )
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +47,12 @@ class VehicleSummary:
     at settled_from_s (the run's second half, for every follower). wind_used_rms_error_mps,
     wind_estimate_rms_error_mps: RMS error of the wind the guidance used and of its own
     estimate against the true wind over the settled part, m/s; None when the run did not
-    record them. final_parent: the parent it followed at the end (docs/leader-loss.md)."""
+    record them. final_parent: the parent it followed at the end (docs/leader-loss.md).
+    final_mode: the flight mode it was in when the run ended, the simulator's (bridge.json
+    final_modes: what the aircraft flies, where the guidance's last HEARTBEAT may be a second
+    old or lost on the link), else the guidance's last HEARTBEAT; end_result: how the
+    guidance's switch to the mission's end mode went (guidance.json ``end``: confirmed,
+    accepted, refused, unanswered, not_ours, left; docs/mavlink.md)."""
 
     name: str
     system_id: int
@@ -76,6 +81,8 @@ class VehicleSummary:
     wind_used_rms_error_mps: float | None = None
     wind_estimate_rms_error_mps: float | None = None
     final_parent: str | None = None
+    final_mode: str | None = None
+    end_result: str | None = None
 
 
 @dataclass(frozen=True)
@@ -269,6 +276,13 @@ def vehicle_summary(
     )
 
 
+def _with_end(vehicle: VehicleSummary, bridge: dict[str, Any], guide: dict[str, Any]) -> VehicleSummary:
+    """``vehicle`` with its final mode and end result (see :class:`VehicleSummary`)."""
+    end = guide.get("end", {}).get(vehicle.name, {})
+    final_mode = bridge.get("final_modes", {}).get(vehicle.name) or end.get("heartbeat_mode")
+    return replace(vehicle, final_mode=final_mode, end_result=end.get("result"))
+
+
 def mavlink_counts(bridge: dict[str, Any], guide: dict[str, Any]) -> MavlinkCounts:
     """The link's counts from bridge.json and guidance.json."""
     counters = bridge.get("counters", {})
@@ -302,7 +316,8 @@ def summarize(
     n_ticks = len(truth.time_s)
     failsafe_s = bridge.get("failsafe_s", {})
     vehicles = [
-        vehicle_summary(mission, spec, truth, tracks, guidance, float(failsafe_s.get(spec.name, 0.0)))
+        _with_end(vehicle_summary(mission, spec, truth, tracks, guidance, float(failsafe_s.get(spec.name, 0.0))),
+                  bridge, guide)
         for spec in mission.vehicles
     ]
     pairs = pair_statistics(tracks, list(mission.tree.names), slice(int(math.floor(0.5 * (n_ticks - 1))), n_ticks))

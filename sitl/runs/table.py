@@ -13,12 +13,13 @@ def _figure(value: float | None) -> str:
 def table(summary: Summary) -> str:
     """A short fixed-width table of a summary, ending with the checks and why a run failed.
 
-    ``err m`` is the final formation error; ``rms m``, ``p95 m``, ``max m`` are over the settled part."""
+    ``err m`` is the final formation error; ``rms m``, ``p95 m``, ``max m`` are over the settled part;
+    ``end mode`` is the mode each aircraft was in when the run ended."""
     lines = [
         (f"{summary.mission}: {summary.formation_type}, {summary.sim_time_s:.1f} s simulated in "
          f"{summary.wall_time_s:.1f} s ({summary.real_time_factor or 0:.0f}x real time)"),
         (f"{'vehicle':<13}{'parent':<13}{'aircraft':<10}{'min v':>8}{'stall':>8}{'final v':>9}{'err m':>9}"
-         f"{'rms m':>7}{'p95 m':>7}{'max m':>7}{'conv s':>8}{'failsafe':>9}"),
+         f"{'rms m':>7}{'p95 m':>7}{'max m':>7}{'conv s':>8}{'failsafe':>9}  {'end mode'}"),
     ]
     for v in summary.vehicles:
         err, rms, p95, worst = (_figure(x) for x in (v.formation_error_final_m, v.formation_error_rms_m,
@@ -29,7 +30,7 @@ def table(summary: Summary) -> str:
         lines.append(
             f"{v.name:<12} {v.parent or '-':<12} {v.aircraft:<10}{v.min_airspeed_mps:8.2f}"
             f"{v.stall_airspeed_mps:8.1f}{v.final_airspeed_mps:9.3f}{err:>9}{rms:>7}{p95:>7}{worst:>7}"
-            f"{conv:>8}{v.failsafe_s:9.1f}"
+            f"{conv:>8}{v.failsafe_s:9.1f}  {v.final_mode or '-'}"
         )
     w = summary.wind
     if w.speed_mps > 0 or w.turbulence != "none" or w.gusts:
