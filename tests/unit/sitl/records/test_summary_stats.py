@@ -250,8 +250,8 @@ def test_the_table_shows_the_settled_statistics_and_stays_narrow(tmp_path):
     header = text.splitlines()[1]
     assert header.index("err m") < header.index("rms m") < header.index("p95 m") < header.index("max m")
     wing = next(line for line in text.splitlines() if line.startswith("wing")).split()
-    assert wing[-6:-2] == ["0.2", "0.2", "0.2", "0.2"]  # err, rms, p95, max; then conv s, failsafe
-    assert max(len(line) for line in text.splitlines()[1:4]) < 110
+    assert wing[-7:-3] == ["0.2", "0.2", "0.2", "0.2"]  # err, rms, p95, max; then conv s, failsafe, end
+    assert max(len(line) for line in text.splitlines()[1:4]) < 120  # a terminal's usual width
 
 
 def test_the_table_keeps_small_errors_apart(tmp_path):
@@ -261,4 +261,4 @@ def test_the_table_keeps_small_errors_apart(tmp_path):
     write_sideslip_flight(tmp_path / "run", mission, lambda t: 0.000977)
     text = table(summarize(mission, tmp_path / "run", wall_time_s=1.0))
     wing = next(line for line in text.splitlines() if line.startswith("wing")).split()
-    assert wing[-6:-2] == ["0.000977"] * 4
+    assert wing[-7:-3] == ["0.000977"] * 4
