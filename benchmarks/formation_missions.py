@@ -1,10 +1,11 @@
-"""Formation error of every shipped JSBSim mission in calm air, in an 8 m/s steady wind and
-in moderate turbulence, one gust on one wingman, and the largest tree that still runs at
+"""Formation error of every shipped JSBSim mission in calm air, in a steady wind (8 m/s for
+the c172p and J3Cub, 4 m/s, a quarter of the airspeed, for the skywalker) and in moderate
+turbulence, one gust on one wingman, and the largest tree that still runs at
 >= 10x real time.
 
 Each mission flies through `formation run`'s code path (bridge and guidance as two
-processes, lockstep), its own [wind] table replaced by each case: calm; 8 m/s from the
-west (toward east); moderate MIL-F-8785C turbulence with seed 7. The error of a follower
+processes, lockstep), its own [wind] table replaced by each case: calm; the steady wind from
+the west (toward east); moderate MIL-F-8785C turbulence with seed 7. The error of a follower
 is its distance to its adjoint orbit (summary.json): ``final`` is
 formation_error_final_m (RMS over the last 20 % of the run), ``rms``, ``p95`` and ``max``
 are over the settled part; each figure is the largest over the followers. The gust is
@@ -36,21 +37,29 @@ from sitl.runs import run_mission  # noqa: E402
 MISSIONS = [
     "circle_c172p", "strict_tree_c172p", "weak_star_c172p", "weak_tree_c172p", "parallel_c172p",
     "straight_line_c172p", "counterexample_c172p", "large_tree_c172p", "j3cub_circle", "ground_circle_wind_c172p",
+    "circle_skywalker", "strict_tree_skywalker", "weak_star_skywalker", "weak_tree_skywalker", "parallel_skywalker",
+    "straight_line_skywalker", "counterexample_skywalker", "large_tree_skywalker", "paper_example_skywalker",
+    "ground_circle_wind_skywalker",
 ]
 CASES = {
     "calm": "",
-    "wind8": "\n[wind]\nnorth_mps = 0.0\neast_mps = 8.0\n",
+    "wind": "\n[wind]\nnorth_mps = 0.0\neast_mps = {wind_mps}\n",
     "turbulence": '\n[wind]\nturbulence = "moderate"\nseed = 7\n',
 }
+
+
+def wind_mps(name: str) -> float:
+    """The steady wind of the ``wind`` case, m/s: a UAV's 9-22 m/s leaves room for 4."""
+    return 4.0 if "skywalker" in name else 8.0
 GUST_MISSION = "gust_wingman_c172p"
 _WIND_TABLE = re.compile(r"^\[wind\]\n(?:(?!\[)[^\n]*\n)*", re.MULTILINE)
 
 
-def in_case(text: str, case: str) -> str:
-    """The mission text with its own [wind] table (if any) replaced by ``case``'s."""
+def in_case(text: str, case: str, name: str) -> str:
+    """Mission ``name``'s text with its own [wind] table (if any) replaced by ``case``'s."""
     if "[[wind." in text:
         raise ValueError("a mission with gusts is flown as shipped")
-    return _WIND_TABLE.sub("", text) + CASES[case]
+    return _WIND_TABLE.sub("", text) + CASES[case].format(wind_mps=wind_mps(name))
 
 
 def fly(text: str, folder: Path) -> dict:
@@ -154,10 +163,10 @@ def main() -> None:
         if not args.skip_missions:
             for name in args.only or MISSIONS:
                 text = (ROOT / "missions" / f"{name}.toml").read_text()
-                row: dict = {}
+                row: dict = {"wind_mps": wind_mps(name)}
                 for case in CASES:
                     try:
-                        summary = fly(in_case(text, case), tmp_path / f"{name}_{case}")
+                        summary = fly(in_case(text, case, name), tmp_path / f"{name}_{case}")
                     except MissionError as err:  # the validator refuses it in that air: an outcome
                         row[case] = {"refused": err.problems[0][1]}
                         continue

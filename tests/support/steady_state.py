@@ -176,6 +176,15 @@ MEASURES = {
     "counterexample_c172p": counterexample,
     "large_tree_c172p": strict,
     "j3cub_circle": strict,
+    "circle_skywalker": strict,
+    "strict_tree_skywalker": strict,
+    "weak_star_skywalker": weak_star,
+    "weak_tree_skywalker": weak_tree,
+    "parallel_skywalker": parallel,
+    "straight_line_skywalker": straight_line,
+    "counterexample_skywalker": counterexample,
+    "large_tree_skywalker": strict,
+    "paper_example_skywalker": strict,
 }
 
 

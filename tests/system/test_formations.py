@@ -6,7 +6,8 @@ lets through. At steady state the autopilot holds airspeed to within DV = 0.3 m/
 the turn rate to within 2 % (docs/aircraft.md); the tracker answers a position error e
 with a correction of k1 e / L in airspeed (eq. (2), linear part of the radial sigma),
 so an airspeed shortfall of DV leaves a steady error of at most E_SS = DV L / k1 =
-3.6 m for the c172p missions' k1 = 5 m/s, L = 60 m, and two steady states (say, the
+3.6 m for the c172p missions' k1 = 5 m/s, L = 60 m (the skywalker's, DV = 0.1 m/s,
+k1 = 1.67-2 m/s, L = 12 m: 0.7 m), and two steady states (say, the
 ends of a left and of a right turn) may differ by up to 2 E_SS = 7.2 m. Within one
 steady state the error is a bias, not a motion: formed aircraft drift by a fraction of
 DV times the airspeed time constant (about 5 s), well under 1 m.
@@ -56,6 +57,23 @@ MEASURED = {
                          "turn_rate_rel": 0.0003431},
     "j3cub_circle": {"formation_error_m": 0.008834, "pair_spread_m": 0.02835, "airspeed_mps": 0.0007698,
                      "turn_rate_rel": 0.0001151},
+    "circle_skywalker": {"formation_error_m": 0.002213, "pair_spread_m": 0.04046, "airspeed_mps": 0.0002785,
+                         "turn_rate_rel": 3.216e-05},
+    "strict_tree_skywalker": {"formation_error_m": 0.00155, "pair_spread_m": 0.0317, "airspeed_mps": 0.0003295,
+                              "turn_rate_rel": 5.339e-05},
+    "weak_star_skywalker": {"formation_error_m": 0.409, "place_m": 0.01049, "place_spread_m": 0.01402,
+                            "distance_spread_m": 0.007198, "turn_m": 0.02176},
+    "weak_tree_skywalker": {"formation_error_m": 0.4303, "grandchild_m": 0.01327, "children_spread_m": 0.01402},
+    "parallel_skywalker": {"formation_error_m": 0.173, "heading_rad": 0.001545, "place_m": 0.308},
+    "straight_line_skywalker": {"formation_error_m": 0.04544, "airspeed_mps": 0.005748, "place_m": 0.01887,
+                                "ramp_spread_m": 0.2413},
+    "counterexample_skywalker": {"formation_error_m": 0.4307, "chained_place_m": 0.01326,
+                                 "chained_distance_m": 0.01148, "direct_place_m": 0.01189,
+                                 "direct_distance_m": 0.004855, "direct_spread_m": 0.008593},
+    "large_tree_skywalker": {"formation_error_m": 0.002411, "pair_spread_m": 0.1591, "airspeed_mps": 0.0005662,
+                             "turn_rate_rel": 5.989e-05},
+    "paper_example_skywalker": {"formation_error_m": 0.001709, "pair_spread_m": 0.01443, "airspeed_mps": 0.0003437,
+                                "turn_rate_rel": 3.894e-05},
 }
 #: Allowed over the measured value.
 MARGIN = 1.5
@@ -92,13 +110,19 @@ def test_steady_formation_error_is_what_the_mission_measured(flights, name):
     [("strict_tree_c172p", FormationType.STRICT), ("weak_star_c172p", FormationType.WEAK),
      ("weak_tree_c172p", FormationType.NOT_RIGID), ("parallel_c172p", FormationType.PARALLEL),
      ("straight_line_c172p", FormationType.STRAIGHT_LINE), ("counterexample_c172p", FormationType.NOT_RIGID),
-     ("large_tree_c172p", FormationType.STRICT), ("j3cub_circle", FormationType.STRICT)],
+     ("large_tree_c172p", FormationType.STRICT), ("j3cub_circle", FormationType.STRICT),
+     ("circle_skywalker", FormationType.STRICT), ("strict_tree_skywalker", FormationType.STRICT),
+     ("weak_star_skywalker", FormationType.WEAK), ("weak_tree_skywalker", FormationType.NOT_RIGID),
+     ("parallel_skywalker", FormationType.PARALLEL), ("straight_line_skywalker", FormationType.STRAIGHT_LINE),
+     ("counterexample_skywalker", FormationType.NOT_RIGID), ("large_tree_skywalker", FormationType.STRICT),
+     ("paper_example_skywalker", FormationType.STRICT)],
 )
 def test_summary_names_the_formation_type(flights, name, kind):
     assert flights(name).summary["formation_type"] == kind.value
 
 
-@pytest.mark.parametrize("name", ["strict_tree_c172p", "large_tree_c172p", "j3cub_circle"])
+@pytest.mark.parametrize("name", ["strict_tree_c172p", "large_tree_c172p", "j3cub_circle", "circle_skywalker",
+                                  "strict_tree_skywalker", "large_tree_skywalker", "paper_example_skywalker"])
 def test_strict_formation_keeps_every_pair_fixed(flights, name):
     f = flights(name)
     assert f.summary["checks"]["converged"]
@@ -110,8 +134,8 @@ def test_strict_formation_keeps_every_pair_fixed(flights, name):
     assert measured["turn_rate_rel"] < tol(name, "turn_rate_rel")
 
 
-def test_weak_formation_holds_positions_to_the_leader_but_not_between_followers(flights):
-    name = "weak_star_c172p"
+@pytest.mark.parametrize("name", ["weak_star_c172p", "weak_star_skywalker"])
+def test_weak_formation_holds_positions_to_the_leader_but_not_between_followers(flights, name):
     f = flights(name)
     measured = weak_star(f)
     # Prop 4 (i): each follower's place in the leader's frame is its offset at every steady state
@@ -129,10 +153,10 @@ def test_weak_formation_holds_positions_to_the_leader_but_not_between_followers(
     assert measured["turn_m"] < tol(name, "turn_m")
 
 
-def test_varying_leader_on_a_tree_loses_the_rigid_shape(flights):
+@pytest.mark.parametrize("name", ["weak_tree_c172p", "weak_tree_skywalker"])
+def test_varying_leader_on_a_tree_loses_the_rigid_shape(flights, name):
     # necessity in Prop 2 (i): the grandchild's place in the leader's frame is
     # p_bar_01 + R(theta_bar_01) p_bar_12, which moves as v0/omega0 changes
-    name = "weak_tree_c172p"
     f = flights(name)
     measured = weak_tree(f)
     assert measured["grandchild_m"] < tol(name, "grandchild_m")
@@ -143,9 +167,9 @@ def test_varying_leader_on_a_tree_loses_the_rigid_shape(flights):
     assert measured["children_spread_m"] < tol(name, "children_spread_m")
 
 
-def test_parallel_formation_keeps_headings_synchronised_on_any_path(flights):
+@pytest.mark.parametrize("name", ["parallel_c172p", "parallel_skywalker"])
+def test_parallel_formation_keeps_headings_synchronised_on_any_path(flights, name):
     # Prop 2 (ii): x_bar = 0 gives theta_bar = 0 whatever (v0, omega0) do
-    name = "parallel_c172p"
     f = flights(name)
     assert f.summary["checks"]["converged"]
     measured = parallel(f)
@@ -153,24 +177,25 @@ def test_parallel_formation_keeps_headings_synchronised_on_any_path(flights):
     assert measured["place_m"] < tol(name, "place_m")
 
 
-def test_straight_line_formation_keeps_its_shape_while_the_leader_changes_speed(flights):
+@pytest.mark.parametrize("name", ["straight_line_c172p", "straight_line_skywalker"])
+def test_straight_line_formation_keeps_its_shape_while_the_leader_changes_speed(flights, name):
     # Prop 2 (iii): omega0 = 0, theta_bar = 0 and every v_i = v0 (eq. (14))
-    name = "straight_line_c172p"
     f = flights(name)
     measured = straight_line(f)
     assert measured["airspeed_mps"] < tol(name, "airspeed_mps")
     assert measured["place_m"] < tol(name, "place_m")
     # through the ramps too: a parent's airspeed ramp a lags by tau a in each aircraft, which
-    # the tracker meets with e = tau a L / k1 (tau = 5 s, a <= 0.17 m/s^2: at most about
-    # 10 m, and a pair's spread at most twice that); the mission measures less
+    # the tracker meets with e = tau a L / k1 (c172p: tau = 5 s, a <= 0.17 m/s^2, L / k1 = 12 s:
+    # at most about 10 m, and a pair's spread at most twice that; skywalker: tau = 3 s,
+    # a <= 0.09 m/s^2, L / k1 = 7.2 s: about 2 m); the missions measure less
     assert measured["ramp_spread_m"] < tol(name, "ramp_spread_m")
 
 
-def test_chained_offsets_vary_the_distance_the_adjoint_orbit_keeps_it(flights):
+@pytest.mark.parametrize("name", ["counterexample_c172p", "counterexample_skywalker"])
+def test_chained_offsets_vary_the_distance_the_adjoint_orbit_keeps_it(flights, name):
     # remark after Prop 4: at every steady state "chained" sits at p_bar_01 + R(theta_bar_01)
     # p_bar_12 from the leader, a distance that changes with the turn's sign, while "direct",
-    # on its adjoint orbit g0 g_bar_02 (Prop 1), stays at ||p_bar_02|| = 200 m
-    name = "counterexample_c172p"
+    # on its adjoint orbit g0 g_bar_02 (Prop 1), stays at ||p_bar_02|| (200 m, 40 m on the skywalker)
     f = flights(name)
     measured = counterexample(f)
     assert measured["chained_place_m"] < tol(name, "chained_place_m")

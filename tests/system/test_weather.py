@@ -4,7 +4,8 @@ steady wind, one wingman hit by a gust, and the default circle in moderate turbu
 
 The targets are the issue's: in calm air every follower of a strict formation within
 0.3 m of its adjoint orbit once settled; behind a ground-referenced virtual leader in a
-steady 8 m/s wind within 1 m (RMS over the settled part); in moderate turbulence within
+steady wind (8 m/s for the c172p, 4 m/s, a quarter of the airspeed, for the skywalker)
+within 1 m (RMS over the settled part); in moderate turbulence within
 3 m RMS and no aircraft below stall. The settled part is the run's second half
 (summary.json ``settled_from_s``).
 """
@@ -32,7 +33,9 @@ def followers(summary: dict) -> list[dict]:
     return [v for v in summary["vehicles"] if v["parent"] is not None]
 
 
-@pytest.mark.parametrize("name", ["circle_c172p", "strict_tree_c172p", "large_tree_c172p", "j3cub_circle"])
+@pytest.mark.parametrize("name", ["circle_c172p", "strict_tree_c172p", "large_tree_c172p", "j3cub_circle",
+                                  "circle_skywalker", "strict_tree_skywalker", "large_tree_skywalker",
+                                  "paper_example_skywalker"])
 def test_strict_formations_in_calm_air_hold_every_follower_within_0_3_m(flights, name):
     f = flights(name)
     assert f.summary["formation_type"] == "strict_rigid_body" and f.summary["ok"]
@@ -41,17 +44,31 @@ def test_strict_formations_in_calm_air_hold_every_follower_within_0_3_m(flights,
         assert v["formation_error_max_m"] < CALM_STRICT_M, v["name"]
 
 
-def test_behind_a_ground_leader_in_an_8_mps_wind_every_follower_holds_within_1_m(flights):
-    f = flights("ground_circle_wind_c172p")
-    assert f.mission.wind.speed_mps == 8.0 and f.mission.ground_root
+#: Each ground-circle mission's wind, m/s, and the bound on its guidance's own wind estimate:
+#: the estimate takes the nose for the air-relative track, so it is off by about v beta. The
+#: c172p's 0.5-1.1 deg of sideslip at 39-55 m/s: at most 55 m/s x 1.1 deg = 1.06 m/s; the
+#: skywalker's at most 0.32 deg at up to 20.3 m/s in its mission (truth.npz, track less
+#: heading, settled half): 0.11 m/s.
+GROUND_CIRCLES = {
+    "ground_circle_wind_c172p": (8.0, 55.0 * math.radians(1.1)),
+    "ground_circle_wind_skywalker": (4.0, 20.3 * math.radians(0.32)),
+}
+
+
+@pytest.mark.parametrize("name", list(GROUND_CIRCLES))
+def test_behind_a_ground_leader_in_a_steady_wind_every_follower_holds_within_1_m(flights, name):
+    wind_mps, estimate_bound_mps = GROUND_CIRCLES[name]
+    f = flights(name)
+    assert f.mission.wind.speed_mps == wind_mps and f.mission.ground_root
     assert f.summary["ok"]
     for v in followers(f.summary):
         assert v["formation_error_rms_m"] < GROUND_LEADER_IN_WIND_M, v["name"]
-        # the guidance flew with the WIND message, which reports the steady 8 m/s exactly
+        # the guidance flew with the WIND message, which reports the steady wind exactly
         assert v["wind_used_rms_error_mps"] < 1e-6, v["name"]
-        # its own estimate (nose direction, not track) is off by about v beta, the
-        # c172p's 0.5-1.1 deg of sideslip at 39-55 m/s: at most 55 m/s x 1.1 deg = 1.06 m/s
-        assert v["wind_estimate_rms_error_mps"] < 55.0 * math.radians(1.1), v["name"]
+        assert v["wind_estimate_rms_error_mps"] < estimate_bound_mps, v["name"]
+        # inside ArduPlane's AIRSPEED_MIN and AIRSPEED_MAX throughout, a quarter of it wind
+        assert f.mission.vehicle(v["name"]).envelope.min_airspeed_mps <= v["min_airspeed_mps"]
+        assert v["max_airspeed_mps"] <= f.mission.vehicle(v["name"]).envelope.max_airspeed_mps
 
 
 def test_without_the_wind_a_ground_leader_blows_its_followers_away(tmp_path):
