@@ -17,6 +17,7 @@ from guidance.law.adjoint import (
     task_pose,
     theta_bar,
 )
+from guidance.law.air_demand import AirDemand, air_demand, ground_circle_demand
 from guidance.law.controller import FormationController, FormationSpec, GuidanceCommand, LeaderFrame, VirtualLeader
 from guidance.law.formation import (
     AirspeedBounds,
@@ -69,6 +70,7 @@ __all__ = [
     "IDENTITY",
     "PROFILE",
     "REJOIN_HOLD_S",
+    "AirDemand",
     "AirspeedBounds",
     "Classification",
     "Event",
@@ -102,6 +104,7 @@ __all__ = [
     "adjoint_orbit_parts",
     "adjoint_velocity",
     "adjoint_velocity_vector",
+    "air_demand",
     "airspeed_bounds",
     "classify",
     "compose",
@@ -110,6 +113,7 @@ __all__ = [
     "effective_links",
     "follower_command",
     "follower_target",
+    "ground_circle_demand",
     "inverse",
     "is_singular",
     "lyapunov",

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from guidance.law.air_demand import air_demand
 from guidance.law.saturation import Saturation, SaturationKind
 from guidance.law.se2 import wrap_angle
 
@@ -88,6 +89,7 @@ class TrackerOutput:
     heading_error_rad: float
     position_error_m: tuple[float, float]
     held: bool = False
+    airspeed_rate_mps2: float = 0.0
 
 
 def track(
@@ -144,10 +146,12 @@ def track(
     a0 = target.acceleration_mps2
     ux_dot = -k1 * dsx + a0 * c0 - v0 * w0 * s0
     uy_dot = -k1 * dsy + a0 * s0 + v0 * w0 * c0
-    varpi = (ux * uy_dot - uy * ux_dot) / u_sq
+    demand = air_demand((ux, uy), (ux_dot, uy_dot))
+    varpi = demand.turn_rate_rps
 
     error = wrap_angle(heading_rad - phi)
-    return TrackerOutput(speed, _heading_feedback_rps(gains, error) + varpi, phi, varpi, error, (ex, ey))
+    return TrackerOutput(speed, _heading_feedback_rps(gains, error) + varpi, phi, varpi, error, (ex, ey),
+                         airspeed_rate_mps2=demand.airspeed_rate_mps2)
 
 
 def _heading_feedback_rps(gains: TrackerGains, error_rad: float) -> float:
