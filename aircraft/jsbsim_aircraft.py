@@ -59,7 +59,8 @@ ENGAGE_WARMUP_STEPS = 4  # steps between two runs of the slowest channel that mu
 # Written by every command: true airspeed (ft/s), track rate (rad/s), altitude above sea
 # level (ft), lateral mode (0 track rate, 1 bank hold), bank angle (rad).
 _COMMAND_PROPERTIES = ("ap/airspeed-cmd-fps", "ap/turn-rate-cmd-rps", "ap/altitude-cmd-ft",
-                       "ap/lateral-mode", "ap/bank-angle-cmd-rad")
+                       "ap/lateral-mode", "ap/bank-angle-cmd-rad", "ap/airspeed-ramp-fps2",
+                       "ap/airspeed-ramp-start-s")
 TRACK_RATE_MODE = 0.0  # ap/lateral-mode values
 BANK_HOLD_MODE = 1.0
 
@@ -149,7 +150,7 @@ class JSBSimAircraft:
         self._margin_eas_mps = 0.0  # the turbulence's margin on every stall protection
         self._flown = FlownCommand(airspeed_mps, 0.0, altitude_m)
         self._flown = self._clamp(VehicleCommand(airspeed_mps, 0.0, altitude_m), self._flown)
-        self._write_command(self._flown)
+        self._write_command(self._flown, 0.0)
         engage_autopilot(fdm, ENGAGE_WARMUP_STEPS)
         self._state = self._read_state()
 
@@ -206,7 +207,9 @@ class JSBSimAircraft:
         """Clamp ``request`` into the envelope and hand it to the autopilot."""
         self._open_fdm()
         self._flown = self._clamp(request, self._flown)
-        self._write_command(self._flown)
+        # a clamped airspeed is held where the clamp put it, not ramped on from there
+        ramp = request.airspeed_rate_mps2
+        self._write_command(self._flown, ramp if math.isfinite(ramp) and not self._flown.airspeed_clamped else 0.0)
         return self._flown
 
     def advance(self, duration_s: float) -> VehicleState:
@@ -349,9 +352,11 @@ class JSBSimAircraft:
             )
         return flown
 
-    def _write_command(self, flown: FlownCommand) -> None:
-        set_airspeed, set_turn_rate, set_altitude, set_mode, set_bank = self._command_setters
+    def _write_command(self, flown: FlownCommand, airspeed_rate_mps2: float) -> None:
+        set_airspeed, set_turn_rate, set_altitude, set_mode, set_bank, set_ramp, set_ramp_start = self._command_setters
         set_airspeed(flown.airspeed_mps / FT_M)
+        set_ramp(airspeed_rate_mps2 / FT_M)
+        set_ramp_start(self._open_fdm().get_sim_time())
         # In bank-hold mode the loop ignores the turn rate (the bank's coordinated equivalent).
         set_turn_rate(flown.turn_rate_rps)
         set_altitude((self._frame.home_alt_m + flown.altitude_m) / FT_M)

@@ -11,6 +11,7 @@ climbs back at the envelope's climb limit (at once without one).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from aircraft.vehicle import (
@@ -64,6 +65,7 @@ class Unicycle:
         self._wind_ne_mps = (0.0, 0.0)
         self._gusts: list[Gust] = []
         self._flown = envelope.clamp(airspeed_mps, 0.0, altitude_m, fallback=(airspeed_mps, 0.0, altitude_m))
+        self._airspeed_rate_mps2 = 0.0  # the command's ramp, flown exactly (VehicleCommand)
         self._state: VehicleState | None = None  # built on demand, dropped when anything changes
 
     @property
@@ -72,6 +74,8 @@ class Unicycle:
 
     def command(self, request: VehicleCommand) -> FlownCommand:
         self._flown = clamp_request(self.envelope, request, self._flown)
+        ramp = request.airspeed_rate_mps2
+        self._airspeed_rate_mps2 = ramp if math.isfinite(ramp) and not self._flown.airspeed_clamped else 0.0
         self._state = None
         return self._flown
 
@@ -98,6 +102,12 @@ class Unicycle:
         steps = steps_for(duration_s, self._dt_s)
         t = steps * self._dt_s
         v = self._flown.airspeed_mps
+        if self._airspeed_rate_mps2 != 0.0:
+            # on a ramp the airspeed moves on within the envelope; the mean speed carries it
+            low, high = self.envelope.min_airspeed_mps, self.envelope.max_airspeed_mps
+            v_end = min(max(v + self._airspeed_rate_mps2 * t, low), high)
+            self._flown = dataclasses.replace(self._flown, airspeed_mps=v_end)
+            v = 0.5 * (v + v_end)
         w = self._flown.turn_rate_rps
         dn, de = unicycle_displacement(self._heading_rad, v, w, t)
         gust_n_m, gust_e_m = self._gust_drift_m(self._time_s, self._time_s + t)

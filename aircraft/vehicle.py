@@ -35,12 +35,17 @@ class VehicleCommand:
     positive to the right. altitude_m: altitude above the home point, m. bank_rad: when
     set, the lateral command is a bank-angle hold, rad, right wing down positive, and
     ``turn_rate_rps`` is ignored (pass 0.0); None for a track-rate command.
+    airspeed_rate_mps2: the rate, m/s^2, at which the airspeed command moves on from
+    ``airspeed_mps`` until the next command (an autopilot slewing its target, as ArduPlane
+    does for GUIDED_CHANGE_SPEED's acceleration); 0 holds it. A loop that feeds an
+    acceleration forward takes it from here instead of differentiating a staircase.
     """
 
     airspeed_mps: float
     turn_rate_rps: float
     altitude_m: float
     bank_rad: float | None = None
+    airspeed_rate_mps2: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,8 @@
 
   Inputs (written by aircraft/jsbsim_aircraft.py):
     ap/airspeed-cmd-fps    true airspeed command
+    ap/airspeed-ramp-fps2  the rate the airspeed command moves on at from its instant
+    ap/airspeed-ramp-start-s  that instant (simulation/sim-time-sec when written)
     ap/turn-rate-cmd-rps   air-relative track rate command, positive to the right
     ap/lateral-mode        0: track-rate command; 1: bank-angle hold
     ap/bank-angle-cmd-rad  bank-angle command (lateral-mode 1), right wing down positive
@@ -51,6 +53,8 @@
 
   <property value="0"> ap/engaged </property>
   <property value="0"> ap/airspeed-cmd-fps </property>
+  <property value="0"> ap/airspeed-ramp-fps2 </property>
+  <property value="0"> ap/airspeed-ramp-start-s </property>
   <property value="0"> ap/turn-rate-cmd-rps </property>
   <property value="0"> ap/lateral-mode </property>
   <property value="0"> ap/bank-angle-cmd-rad </property>
@@ -319,7 +323,16 @@
     <fcs_function name="ap/airspeed-target-fps">
       <function>
         <max>
-          <property> ap/airspeed-cmd-fps </property>
+          <sum>
+            <property> ap/airspeed-cmd-fps </property>
+            <product>
+              <property> ap/airspeed-ramp-fps2 </property>
+              <difference>
+                <property> simulation/sim-time-sec </property>
+                <property> ap/airspeed-ramp-start-s </property>
+              </difference>
+            </product>
+          </sum>
           <quotient>
             <property> ap/limit/floor-eas-fps </property>
             <sqrt> <property> atmosphere/sigma </property> </sqrt>
@@ -709,23 +722,36 @@
 
   <channel name="ap-speed" execute="ap/engaged" execrate="4">
 
-    <!-- The rate of the airspeed command, smoothed over a second: the thrust an
-         acceleration takes is fed forward, so a ramp is flown without lag. Guidance
-         sends new commands at 10-20 Hz; the lag filter turns their steps into a rate. -->
+    <!-- The rate of the airspeed command fed forward: the thrust an acceleration takes,
+         so a ramp is flown without lag. A ramp the command carries (its autopilot slews
+         the target, ap/airspeed-ramp-fps2) goes straight through; what is left of the
+         target's rate (steps: commands sent at once, 10-20 Hz) is smoothed over a second. -->
     <pid name="ap/airspeed-cmd-rate-raw-fps2">
       <input> ap/airspeed-target-fps </input>
       <kp> 0 </kp>
       <ki> 0 </ki>
       <kd> 1 </kd>
     </pid>
-    <lag_filter name="ap/airspeed-cmd-rate-fps2">
+    <summer name="ap/airspeed-step-rate-fps2">
       <input> ap/airspeed-cmd-rate-raw-fps2 </input>
+      <input> -ap/airspeed-ramp-fps2 </input>
+    </summer>
+    <lag_filter name="ap/airspeed-step-rate-smooth-fps2">
+      <input> ap/airspeed-step-rate-fps2 </input>
       <c1> 1.0 </c1>
       <clipto>
         <min> -ap/limit/max-accel-fps2 </min>
         <max> ap/limit/max-accel-fps2 </max>
       </clipto>
     </lag_filter>
+    <summer name="ap/airspeed-cmd-rate-fps2">
+      <input> ap/airspeed-step-rate-smooth-fps2 </input>
+      <input> ap/airspeed-ramp-fps2 </input>
+      <clipto>
+        <min> -ap/limit/max-accel-fps2 </min>
+        <max> ap/limit/max-accel-fps2 </max>
+      </clipto>
+    </summer>
 
     <summer name="ap/airspeed-error-fps">
       <input> ap/airspeed-target-fps </input>
@@ -757,16 +783,22 @@
       </function>
     </fcs_function>
 
-    <!-- Hold the integral while the airspeed is still changing fast (a step response,
-         not a model error) and while the throttle is at a stop with the error pushing
-         further into it. Once the airspeed settles it integrates whatever the error, so
-         no steady error can outlast it. -->
+    <!-- Hold the integral while the airspeed changes faster than its command's ramp
+         explains (a step response, not a model error) and while the throttle is at a
+         stop with the error pushing further into it. A tracked ramp integrates, and once
+         the airspeed settles it integrates whatever the error, so no steady error can
+         outlast it. -->
     <fcs_function name="ap/throttle-hold">
       <function>
         <or>
           <eq> <property> ap/gliding </property> <value> 1 </value> </eq>
           <gt>
-            <abs> <property> ap/airspeed-rate-fps2 </property> </abs>
+            <abs>
+              <difference>
+                <property> ap/airspeed-rate-fps2 </property>
+                <property> ap/airspeed-ramp-fps2 </property>
+              </difference>
+            </abs>
             <property> ap/limit/speed-rate-band-fps2 </property>
           </gt>
           <and>

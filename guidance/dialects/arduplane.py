@@ -18,7 +18,9 @@ Facts from ArduPlane's source (ArduPilot/ardupilot, ArduPlane 4.5/4.6):
 - MAV_CMD_GUIDED_CHANGE_SPEED (``handle_command_int_guided_slew_commands``, COMMAND_INT):
   FAILED outside GUIDED, DENIED unless param1 = SPEED_TYPE_AIRSPEED; param2 = airspeed,
   m/s, FAILED outside [AIRSPEED_MIN, AIRSPEED_MAX] (``ModeGuided::handle_change_airspeed``);
-  param3 = acceleration, 0 for at once.
+  param3 = acceleration, 0 for at once: the target then slews toward param2 at it every
+  loop (ArduPlane/ArduPlane.cpp ``calc_airspeed_errors``), and the same param2 again is
+  ignored, its acceleration too (``ModeGuided::handle_change_airspeed``).
 - MAV_CMD_GUIDED_CHANGE_ALTITUDE: FAILED outside GUIDED, DENIED for z = 0 or -1 and for a
   frame with no altitude meaning; z = altitude, m, in the command's frame; param3 = climb
   rate, 0 for as fast as it may.
@@ -142,7 +144,7 @@ class ArduPlane:
                 _COMMAND_INT.frame(
                     mav, target.system, target.component, mavlink.MAV_FRAME_GLOBAL,
                     mavlink.MAV_CMD_GUIDED_CHANGE_SPEED, 0, 0,
-                    mavlink.SPEED_TYPE_AIRSPEED, setpoint.airspeed_mps, 0, 0, 0, 0, 0,
+                    mavlink.SPEED_TYPE_AIRSPEED, setpoint.airspeed_mps, setpoint.airspeed_accel_mps2, 0, 0, 0, 0,
                 ),
                 mavlink.MAV_CMD_GUIDED_CHANGE_SPEED,
             ))

@@ -61,11 +61,14 @@ class Limits:
 @dataclass(frozen=True)
 class Setpoint:
     """One aircraft's output for one tick: bank_rad always; airspeed_mps and altitude_m
-    only on the ticks the policy sends them (None otherwise). Altitude is above home, m."""
+    only on the ticks the policy sends them (None otherwise). Altitude is above home, m.
+    airspeed_accel_mps2: the acceleration the autopilot slews its airspeed target toward
+    airspeed_mps at, m/s^2; 0 for at once."""
 
     bank_rad: float
     airspeed_mps: float | None = None
     altitude_m: float | None = None
+    airspeed_accel_mps2: float = 0.0
 
 
 class OutputDialect(Protocol):

@@ -9,7 +9,7 @@ Imports :mod:`guidance.law`, :mod:`guidance.motion`, :mod:`guidance.mission`,
 
 from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError, Phase, Timing
 from guidance.guide.client import GuidanceClient
-from guidance.guide.commands import AircraftOutput, AirspeedRule, AirspeedSender
+from guidance.guide.commands import AircraftOutput, AirspeedRule, AirspeedSender, AirspeedSlew
 from guidance.guide.latency import DELAY_BOUND_S, STALE_S, LatencyCompensation
 from guidance.guide.links import (
     ConnectPlan,
@@ -47,6 +47,7 @@ __all__ = [
     "AircraftTelemetry",
     "AirspeedRule",
     "AirspeedSender",
+    "AirspeedSlew",
     "ConnectPlan",
     "FastUdpLink",
     "GuidanceClient",

@@ -260,7 +260,7 @@ class GuidanceClient:
             if sample is not None:
                 flown.output.observe_turn(*sample)
             tick = flown.output.setpoint(time_s, command)
-            held = flown.output.airspeed.held.value
+            held = flown.output.airspeed.target_mps(time_s)  # on its slew toward the last sent
             sent[name] = (tick.bank_rad, math.nan if held is None else held, flown.output.turn_efficiency.value)
             if name not in self._ideal:
                 # it flies the airspeed in force and the turn of the bank sent (within the roll limit)
@@ -292,7 +292,9 @@ class GuidanceClient:
         if session.commandable and aircraft.output is None:
             assert session.dialect is not None
             assert session.limits is not None
-            aircraft.output = AircraftOutput(session.dialect, session.limits, self._rule)
+            # an ideal vehicle flies each airspeed at once: nothing to feed forward
+            aircraft.output = AircraftOutput(session.dialect, session.limits, self._rule,
+                                             slew=aircraft.name not in self._ideal)
         if session.released is not None and aircraft.reported != session.released:
             aircraft.reported = session.released
             at_s, mode = session.released

@@ -63,7 +63,7 @@ from guidance.law.se2 import (
     unicycle_displacement,
     wrap_angle,
 )
-from guidance.law.tracker import Target, TrackerGains, lyapunov, track
+from guidance.law.tracker import Target, TrackerGains, TrackerOutput, lyapunov, track
 from guidance.law.tree import FormationTree, Link, Member, TreeError, tree_problems
 
 __all__ = [
@@ -96,6 +96,7 @@ __all__ = [
     "SingularTaskError",
     "Target",
     "TrackerGains",
+    "TrackerOutput",
     "TreeError",
     "VirtualLeader",
     "adjoint",

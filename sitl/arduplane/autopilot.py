@@ -179,30 +179,39 @@ class Autopilot:
     def update(self, time_s: float, tick_s: float, state: VehicleState) -> VehicleCommand:
         """The command to fly from ``state`` at ``time_s`` for the next tick of ``tick_s``."""
         self.state = state
-        airspeed_mps = self._airspeed(tick_s)
+        airspeed_mps, airspeed_rate_mps2 = self._airspeed(tick_s)
         altitude_m = self._altitude(time_s, tick_s, state)
         nav = self._navigate(state, airspeed_mps)
         bank_rad = self._limit_bank(self._demanded_bank(time_s, state, nav), state)
         self._fill_report(time_s, state, nav, bank_rad, airspeed_mps, altitude_m)
-        return VehicleCommand(airspeed_mps, 0.0, altitude_m, bank_rad=bank_rad)
+        return VehicleCommand(airspeed_mps, 0.0, altitude_m, bank_rad=bank_rad, airspeed_rate_mps2=airspeed_rate_mps2)
 
-    def _airspeed(self, tick_s: float) -> float:
-        """``Plane::calc_airspeed_errors``'s target airspeed, m/s."""
+    def _airspeed(self, tick_s: float) -> tuple[float, float]:
+        """``Plane::calc_airspeed_errors``'s target airspeed through the next tick: its value
+        now, m/s, and the rate it moves at until the tick ends, m/s^2. ArduPlane slews a
+        GUIDED_CHANGE_SPEED target every loop (ArduPlane/ArduPlane.cpp), so within a tick it
+        is a ramp, not a step at the tick's start; a target set at once is there at once."""
         p, targets = self.params, self.targets
         low, high = p["AIRSPEED_MIN"], p["AIRSPEED_MAX"]
+        stall = p["AIRSPEED_STALL"]
+        floor = stall if stall > 0 else low
+        now = self.airspeed_target_mps
         if self.mode is Mode.GUIDED and targets.guided_airspeed_mps is not None:
             goal = targets.guided_airspeed_mps
             step = targets.guided_accel_mps2 * tick_s
-            target = self.airspeed_target_mps
-            target = min(target + step, goal) if goal >= target else max(target - step, goal)
-            target = min(max(target, low), high)
-        elif self.mode is Mode.GUIDED and targets.new_airspeed_mps is not None:
+            target = min(now + step, goal) if goal >= now else max(now - step, goal)
+            target = min(max(target, low, floor), high)
+            self.airspeed_target_mps = target
+            start = min(max(now, low, floor), high)
+            if targets.guided_accel_mps2 >= AS_FAST_AS_POSSIBLE or start == target:
+                return target, 0.0
+            return start, (target - start) / tick_s
+        if self.mode is Mode.GUIDED and targets.new_airspeed_mps is not None:
             target = targets.new_airspeed_mps
         else:
             target = p["AIRSPEED_CRUISE"]
-        stall = p["AIRSPEED_STALL"]
-        self.airspeed_target_mps = min(max(target, stall if stall > 0 else low), high)
-        return self.airspeed_target_mps
+        self.airspeed_target_mps = min(max(target, floor), high)
+        return self.airspeed_target_mps, 0.0
 
     def _altitude(self, time_s: float, tick_s: float, state: VehicleState) -> float:
         """The altitude command, m above home (module docstring)."""

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from contract.wire import mavlink
-from guidance.dialects import ArduPlane, Limits
+from guidance.dialects import ArduPlane, Limits, Setpoint, Target
 from guidance.guide import AircraftOutput, AirspeedRule, AirspeedSender
-from guidance.law import GuidanceCommand
+from guidance.law import GuidanceCommand, TrackerOutput
 
 LIMITS = Limits(math.radians(45.0), 30.0, 65.0)
 RULE = AirspeedRule(deadband_fraction=0.001, refresh_s=1.0)
@@ -77,3 +77,50 @@ def test_the_rule_refuses_nonsense():
         AirspeedRule(-0.1, 1.0)
     with pytest.raises(ValueError, match="deadband"):
         AirspeedRule(0.001, 0.0)
+
+
+def _moving(airspeed_mps: float, rate_mps2: float) -> GuidanceCommand:
+    # the law's airspeed and its rate v1' (3), as the tracker reports them
+    tracker = TrackerOutput(airspeed_mps, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0), airspeed_rate_mps2=rate_mps2)
+    return GuidanceCommand(airspeed_mps, 0.0, 300.0, tracker=tracker)
+
+
+def test_a_moving_airspeed_goes_out_as_a_slew_toward_the_law_one_refresh_ahead():
+    output = AircraftOutput(ArduPlane(), LIMITS, RULE)
+    # the first command: the target is unknown, so at once
+    first = output.setpoint(0.0, _moving(45.0, 0.4))
+    assert (first.setpoint.airspeed_mps, first.setpoint.airspeed_accel_mps2) == (45.0, 0.0)
+    # the law ramps at 0.4 m/s^2: the goal is a refresh (1 s) ahead, reached from the target in a refresh
+    second = output.setpoint(0.1, _moving(45.06, 0.4))
+    assert second.setpoint.airspeed_mps == pytest.approx(45.46)
+    assert second.setpoint.airspeed_accel_mps2 == pytest.approx(0.46)
+    # the target the autopilot slews: halfway there, then on the law's ramp a refresh later
+    # (45.06 + 0.4 * 1 s), and it stops at the goal; float32 goal: within 2e-6 m/s
+    assert output.airspeed.target_mps(0.6) == pytest.approx(45.0 + 0.46 * 0.5, abs=2e-6)
+    assert output.airspeed.target_mps(1.1) == pytest.approx(45.46, abs=2e-6)
+    assert output.airspeed.target_mps(5.0) == _f32(45.46)
+    # closing on the law's ramp within the deadband: nothing is due before the refresh
+    assert not output.airspeed.due(0.9, 45.06 + 0.4 * 0.8)  # 0.012 m/s off the target
+    assert output.airspeed.due(0.9, 45.06 + 0.4 * 0.8 + 0.05)  # beyond the deadband: at once
+
+
+def test_a_steady_or_ideal_airspeed_goes_at_once_and_a_slew_never_leaves_the_accepted_range():
+    steady = AircraftOutput(ArduPlane(), LIMITS, RULE)
+    steady.setpoint(0.0, _moving(45.0, 0.0))
+    assert steady.setpoint(0.1, _moving(46.0, 0.0)).setpoint.airspeed_accel_mps2 == 0.0
+    ideal = AircraftOutput(ArduPlane(), LIMITS, RULE, slew=False)
+    ideal.setpoint(0.0, _moving(45.0, 0.4))
+    assert ideal.setpoint(0.1, _moving(46.0, 0.4)).setpoint.airspeed_accel_mps2 == 0.0
+    near_top = AircraftOutput(ArduPlane(), LIMITS, RULE)
+    near_top.setpoint(0.0, _moving(64.5, 1.0))
+    top = near_top.setpoint(0.1, _moving(64.8, 1.0)).setpoint
+    assert top.airspeed_mps == 65.0 and top.airspeed_accel_mps2 == pytest.approx((65.0 - 64.5) / RULE.refresh_s)
+
+
+def test_arduplane_carries_the_slew_in_guided_change_speeds_param3():
+    mav = mavlink.MAVLink(None, 255, 190)
+    packets = ArduPlane().tick(mav, Target(1, 1), 0, Setpoint(0.1, 45.5, None, 0.44))
+    speed = [mav.parse_char(p.data) for p in packets if p.acked_command == mavlink.MAV_CMD_GUIDED_CHANGE_SPEED]
+    assert len(speed) == 1
+    assert (speed[0].param1, speed[0].param2) == (mavlink.SPEED_TYPE_AIRSPEED, 45.5)
+    assert speed[0].param3 == pytest.approx(0.44, rel=1e-7)  # float32 on the wire

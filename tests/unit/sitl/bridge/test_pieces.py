@@ -311,8 +311,12 @@ def test_the_airspeed_target_slews_at_the_commanded_acceleration_within_the_limi
     system = hosted()
     targets = system.autopilot.targets
     targets.guided_airspeed_mps, targets.guided_accel_mps2 = 50.0, 4.0
-    speeds = [system.autopilot.update(0.05 * k, 0.05, system.state).airspeed_mps for k in range(60)]
-    assert speeds[:3] == pytest.approx([40.2, 40.4, 40.6]) and speeds[-1] == 50.0
+    commands = [system.autopilot.update(0.05 * k, 0.05, system.state) for k in range(60)]
+    speeds = [c.airspeed_mps for c in commands]
+    # each tick's command is the target at its start and the ramp it moves on at through it
+    assert speeds[:3] == pytest.approx([40.0, 40.2, 40.4]) and speeds[-1] == 50.0
+    assert [c.airspeed_rate_mps2 for c in commands[:3]] == pytest.approx([4.0, 4.0, 4.0])
+    assert commands[-1].airspeed_rate_mps2 == 0.0  # reached: held
     system.params.set("AIRSPEED_MAX", 45.0)  # now beyond the limit: held at it
     assert system.autopilot.update(3.0, 0.05, system.state).airspeed_mps == 45.0
 
