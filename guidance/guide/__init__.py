@@ -10,7 +10,7 @@ Imports :mod:`guidance.law`, :mod:`guidance.motion`, :mod:`guidance.mission`,
 
 from guidance.guide.autopilot import COULD_NOT_FLY_EXIT_CODE, HandshakeError, Phase, Timing
 from guidance.guide.client import GuidanceClient
-from guidance.guide.commands import AircraftOutput, AirspeedRule, AirspeedSender
+from guidance.guide.commands import AircraftOutput, AirspeedRule, AirspeedSender, AirspeedSlew
 from guidance.guide.ending import AircraftEnd, EndOutcome, EndReason, EndResult
 from guidance.guide.latency import DELAY_BOUND_S, STALE_S, LatencyCompensation
 from guidance.guide.links import (
@@ -50,6 +50,7 @@ __all__ = [
     "AircraftTelemetry",
     "AirspeedRule",
     "AirspeedSender",
+    "AirspeedSlew",
     "ConnectPlan",
     "EndOutcome",
     "EndReason",
