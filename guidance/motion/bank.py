@@ -50,24 +50,34 @@ class TurnEfficiency:
     """kappa = omega_measured / (g tan(phi_measured) / v): how much of the ideal coordinated
     turn rate a bank actually flies, from an aircraft's own measurements.
 
-    Each sample with a bank of at least ``min_bank_rad`` (below it the ratio is ill
-    conditioned) moves kappa toward the sample's ratio by a first-order filter of time
-    constant ``time_constant_s`` (s; samples may come at any interval). Ratios outside
-    ``bounds`` are not a turn-efficiency (a roll still settling, a gust) and are clipped
-    to them, so no sample pulls kappa far. kappa starts at 1.
+    Each sample moves kappa toward the sample's ratio by a first-order filter of time
+    constant ``time_constant_s`` (s; samples may come at any interval), at full weight from
+    a bank of ``full_weight_bank_rad`` and at (tan phi / tan full_weight_bank_rad)^2 of it
+    below, down to ``min_bank_rad``, below which a sample tells nothing and is left out.
+    The ratio's error from a bank error d phi is d phi / tan phi, so a shallow turn's sample
+    is worth less, but not nothing: a formation circling at 3-5 deg of bank (a UAV on a
+    300-400 m circle) turns 15-20 % short on an airframe that needs more bank than the
+    coordinated turn (the skywalker, docs/aircraft.md) unless kappa learns from it. Ratios
+    outside ``bounds`` are not a turn-efficiency (a roll still settling, a gust) and are
+    clipped to them, so no sample pulls kappa far. kappa starts at 1.
     """
 
     def __init__(
         self,
         time_constant_s: float = 20.0,
-        min_bank_rad: float = math.radians(5.0),
+        min_bank_rad: float = math.radians(1.0),
         bounds: tuple[float, float] = (0.8, 1.25),
+        full_weight_bank_rad: float = math.radians(5.0),
     ) -> None:
-        if not (time_constant_s > 0 and min_bank_rad > 0 and 0 < bounds[0] < 1 < bounds[1]):
-            raise ValueError(f"need time_constant_s > 0, min_bank_rad > 0 and bounds around 1, got "
-                             f"{time_constant_s!r}, {min_bank_rad!r}, {bounds!r}")
+        if not (time_constant_s > 0 and 0 < min_bank_rad <= full_weight_bank_rad < 0.5 * math.pi
+                and 0 < bounds[0] < 1 < bounds[1]):
+            raise ValueError(f"need time_constant_s > 0, 0 < min_bank_rad <= full_weight_bank_rad < pi/2 and "
+                             f"bounds around 1, got {time_constant_s!r}, {min_bank_rad!r}, "
+                             f"{full_weight_bank_rad!r}, {bounds!r}")
         self.time_constant_s = time_constant_s
         self.min_bank_rad = min_bank_rad
+        self.full_weight_bank_rad = full_weight_bank_rad
+        self._full_weight_tan = math.tan(full_weight_bank_rad)
         self.bounds = bounds
         self.value = 1.0
         self._last_s: float | None = None
@@ -83,5 +93,6 @@ class TurnEfficiency:
         ratio = min(max(ratio, self.bounds[0]), self.bounds[1])
         dt = 0.0 if self._last_s is None else max(time_s - self._last_s, 0.0)
         self._last_s = time_s
-        self.value += (1.0 - math.exp(-dt / self.time_constant_s)) * (ratio - self.value)
+        weight = min(1.0, (math.tan(abs(bank_rad)) / self._full_weight_tan) ** 2)
+        self.value += weight * (1.0 - math.exp(-dt / self.time_constant_s)) * (ratio - self.value)
         return self.value
