@@ -124,17 +124,23 @@ class FormationController:
         """``motion`` with its (v', omega') estimated from this and earlier samples, unless known.
 
         Samples are stamped with the time they were measured (``motion.sample_time_s``), so
-        telemetry slower than guidance gives the estimator each sample once, not a staircase."""
+        telemetry slower than guidance gives the estimator each sample once, not a staircase.
+        Until its samples span half the window the estimate is not used (rates 0): a slope
+        through two or three samples is a difference quotient, and a parent rolling into its
+        first turn, or switching between its measured and its commanded velocity, reads there
+        as an omega' of about 1 rad/s^2, which through theta_bar' (eq. (9) differentiated) turns
+        its follower's adjoint orbit faster than any aircraft turns, and that follower's own
+        follower 20 m out onto an orbit of 29 m/s (a skywalker chain at its first ticks)."""
         if motion.acceleration_mps2 is not None and motion.turn_acceleration_rps2 is not None:
             return motion
         window = self.spec.rate_window_s
         speed, turn = self._rates.setdefault(name, (RateEstimator(window), RateEstimator(window)))
         sample_s = time_s if motion.sample_time_s is None else motion.sample_time_s
-        return replace(
-            motion,
-            acceleration_mps2=speed.update(sample_s, motion.speed_mps),
-            turn_acceleration_rps2=turn.update(sample_s, motion.turn_rate_rps),
-        )
+        acceleration_mps2 = speed.update(sample_s, motion.speed_mps)
+        turn_acceleration_rps2 = turn.update(sample_s, motion.turn_rate_rps)
+        if turn.span_s < 0.5 * window:
+            acceleration_mps2 = turn_acceleration_rps2 = 0.0
+        return replace(motion, acceleration_mps2=acceleration_mps2, turn_acceleration_rps2=turn_acceleration_rps2)
 
     def root_command(self, time_s: float) -> GuidanceCommand:
         """The root flies its profile."""

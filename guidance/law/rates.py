@@ -52,6 +52,11 @@ class RateEstimator:
         self._stv += sign * t * value
 
     @property
+    def span_s(self) -> float:
+        """Time from the oldest to the newest sample the estimate rests on, s (0 under two)."""
+        return self._samples[-1][0] - self._samples[0][0] if len(self._samples) > 1 else 0.0
+
+    @property
     def count(self) -> int:
         """How many samples the estimate rests on (under 2: no slope yet)."""
         return len(self._samples)

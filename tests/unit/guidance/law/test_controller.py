@@ -44,8 +44,8 @@ def parent_estimates(stamped: bool) -> list[float]:
 
 def test_rates_of_slow_telemetry_come_from_its_own_timestamps():
     # A least-squares line through samples of an exact ramp has the ramp's slope, once the
-    # window holds two samples (from the second sample on).
-    settled = parent_estimates(stamped=True)[2:]
+    # samples span half the window (from the third sample, 0.4 s, on).
+    settled = parent_estimates(stamped=True)[4:]
     assert settled == pytest.approx([ACCELERATION_MPS2] * len(settled), rel=1e-9)
 
 
@@ -81,3 +81,23 @@ def test_a_parents_rate_estimates_restart_when_its_velocitys_source_changes():
     switched = c.given_motions({"lead": measured_motion(0, 0, 0, 43.0, 0.0, 0.5)}, {"lead": (45.0, 0.0)})["lead"]
     # the 2 m/s step between the two series is not an acceleration of 20 m/s^2
     assert c.with_rates("lead", 0.5, switched).acceleration_mps2 == 0.0
+
+
+def test_no_rate_is_taken_from_samples_spanning_less_than_half_the_window():
+    # a parent rolling into its first turn: 0, 0.036, 0.123 rad/s at 0, 0.1, 0.2 s (a
+    # skywalker under its autopilot's own loiter, measured) is an omega' of 0.6 rad/s^2 in a
+    # difference quotient; over 0.2 s of a 0.5 s window it is not used
+    c = controller()
+    rates = [c.with_rates("lead", 0.1 * k, measured_motion(0, 0, 0, 15.0, w, 0.1 * k)).turn_acceleration_rps2
+             for k, w in enumerate((0.0, 0.036, 0.123))]
+    assert rates == [0.0, 0.0, 0.0]
+    # from a span of half the window on, the least-squares slope of the samples (here
+    # exactly linear from 0.2 s: 0.123 + 0.1 rad/s^2 t) is used
+    for k in range(3, 6):
+        rated = c.with_rates("lead", 0.1 * k, measured_motion(0, 0, 0, 15.0, 0.123 + 0.01 * (k - 2), 0.1 * k))
+    times = [0.1 * k for k in range(6)]
+    values = [0.0, 0.036, 0.123, 0.133, 0.143, 0.153]
+    mean_t, mean_w = sum(times) / 6, sum(values) / 6
+    slope = sum((t - mean_t) * (w - mean_w) for t, w in zip(times, values, strict=True)) / sum(
+        (t - mean_t) ** 2 for t in times)
+    assert rated.turn_acceleration_rps2 == pytest.approx(slope, rel=1e-9)
