@@ -10,6 +10,7 @@ without the simulator.
 
 from contract.atmosphere import Gust, Turbulence
 from contract.clock import LOCKSTEP_SPIN_S, Clock, tick_count
+from contract.ekf_origin import LATLON_TO_M, EkfOrigin, OriginPlacement, local_about_origin
 from contract.envelope import UNBOUNDED_UNICYCLE, Envelope, FlownCommand, envelope_for, known_aircraft, wingspan_m
 from contract.faults import (
     DEFAULT_FAULT_MODE,
@@ -54,12 +55,14 @@ __all__ = [
     "GRAVITY_MPS2",
     "KT_FPS",
     "KT_MPS",
+    "LATLON_TO_M",
     "LOCKSTEP_SPIN_S",
     "UNBOUNDED_UNICYCLE",
     "WGS84_ECCENTRICITY_SQ",
     "WGS84_SEMI_MAJOR_AXIS_M",
     "Clock",
     "Direction",
+    "EkfOrigin",
     "Envelope",
     "Fault",
     "FaultKind",
@@ -71,6 +74,7 @@ __all__ = [
     "LinkQuality",
     "LinkSettings",
     "LocalFrame",
+    "OriginPlacement",
     "Turbulence",
     "coordinated_bank_rad",
     "coordinated_turn_rate_rps",
@@ -82,6 +86,7 @@ __all__ = [
     "geodetic_to_ecef",
     "geodetic_to_ned",
     "known_aircraft",
+    "local_about_origin",
     "ned_to_geodetic",
     "parse_fault",
     "parse_link_text",
