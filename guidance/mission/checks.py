@@ -1,7 +1,8 @@
 """Checks across tables: the formation is a tree, no task is singular, every flown
 vehicle's guaranteed airspeeds and steady turn rate fit its envelope in the mission's
-wind, the gusts hit flown vehicles one at a time, and no two flown vehicles' slots or
-starts are closer than the mission's minimum separation."""
+wind, the gusts hit flown vehicles one at a time, no two flown vehicles' slots or
+starts are closer than the mission's minimum separation, and every EKF origin given in
+degrees lies near enough to home."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
-from contract import Turbulence, known_aircraft, wingspan_m
+from contract import Home, LocalFrame, Turbulence, known_aircraft, wingspan_m
 from guidance.law import (
     AirspeedBounds,
     Classification,
@@ -28,8 +29,22 @@ from guidance.law import (
     tree_problems,
 )
 from guidance.mission.reader import Reader
-from guidance.mission.schema import UNICYCLE, MissionGust, VehicleSpec, WindSpec
+from guidance.mission.schema import MAX_ORIGIN_DISTANCE_M, UNICYCLE, MissionGust, VehicleSpec, WindSpec
 from guidance.mission.vehicles import VehicleTables
+
+
+def check_origins(r: Reader, fleet: VehicleTables, home: Home) -> None:
+    """Every origin_lat_deg/origin_lon_deg within :data:`MAX_ORIGIN_DISTANCE_M` of ``home``."""
+    frame = LocalFrame(home.lat_deg, home.lon_deg, home.alt_m)
+    for spec in fleet.specs:
+        if spec.origin_deg is None:
+            continue
+        north_m, east_m, _ = frame.from_geodetic(*map(math.radians, spec.origin_deg), home.alt_m)
+        distance_m = math.hypot(north_m, east_m)
+        if distance_m > MAX_ORIGIN_DISTANCE_M:
+            r.problem(fleet.key(spec.name, "origin_lat_deg"),
+                      f"expected an EKF origin within {MAX_ORIGIN_DISTANCE_M / 1000:g} km of [home], "
+                      f"got {distance_m / 1000:.1f} km away")
 
 
 def build_tree(r: Reader, fleet: VehicleTables) -> FormationTree | None:

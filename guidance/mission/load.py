@@ -19,6 +19,7 @@ from guidance.mission.checks import (
     WindCase,
     build_tree,
     check_formation,
+    check_origins,
     check_separation,
     check_turbulence_floor,
     check_wind,
@@ -108,6 +109,7 @@ def parse_mission(data: dict, path: str = "<mission>", turbulence_floor_mps: Air
     leader = read_leader(r, data)
     fleet = read_vehicles(r, data, leader)
     link, faults = read_link(r, data), read_faults(r, data)
+    check_origins(r, fleet, home)
     tree = build_tree(r, fleet) if fleet.names_ok else None  # a name fault would garble every tree message
     if tree is not None:
         check_successor(r, leader, tree)

@@ -143,11 +143,11 @@ class Reader:
             return math.nan
         return default
 
-    def pair(self, data: dict, key: str, path: str) -> tuple[float, float] | None:
-        """Two finite numbers [forward_m, right_m], m; None when missing or wrong."""
+    def pair(self, data: dict, key: str, path: str, shape: str = "[forward_m, right_m]") -> tuple[float, float] | None:
+        """Two finite numbers ``shape`` names, m; None when missing or wrong."""
         full = join(path, key)
         if key not in data:
-            self.problem(full, "missing key (expected [forward_m, right_m])")
+            self.problem(full, f"missing key (expected {shape})")
             return None
         value = data[key]
         if (
@@ -155,7 +155,7 @@ class Reader:
             or len(value) != 2
             or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
         ):
-            self.problem(full, f"expected two numbers [forward_m, right_m], got {value!r}")
+            self.problem(full, f"expected two numbers {shape}, got {value!r}")
             return None
         if not all(math.isfinite(float(x)) for x in value):
             self.problem(full, f"expected finite numbers, got {value!r}")

@@ -24,7 +24,10 @@ the keys each TOML table accepts.
     [[vehicles]] name, aircraft ("c172p" | "J3Cub" | "unicycle"), parent, offset_m = [forward, right],
                 north_m, east_m, heading_deg | heading_rad, altitude_m, airspeed_mps,
                 mode ("LOITER" | "GUIDED" | "CIRCLE" | "RTL", the ArduPlane flight mode the
-                aircraft starts in, airborne; default LOITER about its start point);
+                aircraft starts in, airborne; default LOITER about its start point),
+                origin_m = [north, east] (its autopilot's EKF origin and home, m from [home];
+                default [0, 0]) or origin_lat_deg and origin_lon_deg (both; not with origin_m),
+                at [home]'s altitude (flat terrain);
                 unicycles may add min_airspeed_mps, max_airspeed_mps
     [link]      loss (0..1), latency_s, jitter_s (s, >= 0), seed; [link.uplink] and [link.downlink]
                 (loss, latency_s, jitter_s of one direction); [link.vehicles.NAME] (the same keys and
@@ -44,7 +47,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from contract import DEFAULT_HOME, Clock, Envelope, Fault, Gust, Home, LinkModel, Turbulence
+from contract import DEFAULT_HOME, Clock, EkfOrigin, Envelope, Fault, Gust, Home, LinkModel, LocalFrame, Turbulence
 from contract.wire import GUIDED_TIMEOUT_S
 from guidance.law import (
     AirspeedBounds,
@@ -88,8 +91,12 @@ LEADER_KEYS = {
 SEGMENT_KEYS = {"duration_s", "airspeed_mps", "turn_rate_rps", "turn_rate_dps", "ramp_s"}
 VEHICLE_KEYS = {
     "name", "aircraft", "parent", "offset_m", "north_m", "east_m", "heading_deg", "heading_rad",
-    "altitude_m", "airspeed_mps", "min_airspeed_mps", "max_airspeed_mps", "mode",
+    "altitude_m", "airspeed_mps", "min_airspeed_mps", "max_airspeed_mps", "mode", "origin_m", "origin_lat_deg",
+    "origin_lon_deg",
 }
+#: Farthest an aircraft's EKF origin may be from [home], m: LOCAL_POSITION_NED's float32
+#: metres keep 4 mm there (docs/arduplane-sitl.md).
+MAX_ORIGIN_DISTANCE_M = 50_000.0
 
 
 class MissionError(ValueError):
@@ -108,7 +115,9 @@ class VehicleSpec:
 
     north_m, east_m, altitude_m: start position, m (altitude above home); heading_rad:
     start heading; airspeed_mps: start airspeed. mode: the ArduPlane flight mode it
-    starts in (one of :data:`START_MODES`).
+    starts in (one of :data:`START_MODES`). origin_ne_m: its autopilot's EKF origin (and
+    home), m north and east of the mission's home, unless origin_deg gives it as (latitude,
+    longitude), deg; either at the mission home's altitude (flat terrain).
     """
 
     name: str
@@ -120,6 +129,8 @@ class VehicleSpec:
     airspeed_mps: float
     envelope: Envelope
     mode: str = DEFAULT_START_MODE
+    origin_ne_m: tuple[float, float] = (0.0, 0.0)
+    origin_deg: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -265,6 +276,18 @@ class Mission:
     def vehicle(self, name: str) -> VehicleSpec:
         """The flown vehicle called ``name``."""
         return next(v for v in self.vehicles if v.name == name)
+
+    def ekf_origin(self, name: str) -> EkfOrigin:
+        """The EKF origin (and home) of flown vehicle ``name``'s autopilot, as GPS_GLOBAL_ORIGIN
+        carries it, at the mission home's altitude (flat terrain)."""
+        spec = self.vehicle(name)
+        if spec.origin_deg is not None:
+            lat_deg, lon_deg = spec.origin_deg
+        else:
+            frame = LocalFrame(*self.home)
+            lat_rad, lon_rad, _ = frame.to_geodetic(*spec.origin_ne_m, 0.0)
+            lat_deg, lon_deg = math.degrees(lat_rad), math.degrees(lon_rad)
+        return EkfOrigin.at(lat_deg, lon_deg, self.home_point.alt_m)
 
     def system_id(self, name: str) -> int:
         """MAVLink system id of flown vehicle ``name``."""

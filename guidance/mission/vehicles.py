@@ -9,7 +9,14 @@ from dataclasses import dataclass
 from contract import UNBOUNDED_UNICYCLE, Envelope, envelope_for, known_aircraft
 from guidance.law import Member, Offset
 from guidance.mission.reader import Reader, type_name
-from guidance.mission.schema import DEFAULT_START_MODE, START_MODES, UNICYCLE, VEHICLE_KEYS, VehicleSpec
+from guidance.mission.schema import (
+    DEFAULT_START_MODE,
+    MAX_ORIGIN_DISTANCE_M,
+    START_MODES,
+    UNICYCLE,
+    VEHICLE_KEYS,
+    VehicleSpec,
+)
 from guidance.mission.tables import LeaderTable
 
 DEFAULT_AIRCRAFT = "c172p"
@@ -98,9 +105,45 @@ def _read_vehicle(
     east_m = r.number(table, "east_m", path, default=0.0)
     envelope = _read_envelope(r, table, path, aircraft, models)
     mode = r.string(table, "mode", path, default=DEFAULT_START_MODE, choices=START_MODES)
+    origin_ne_m, origin_deg = _read_origin(r, table, path)
     spec = VehicleSpec(name, aircraft, north_m, east_m, heading_rad, altitude_m, airspeed_mps, envelope,
-                       mode if mode in START_MODES else DEFAULT_START_MODE)
+                       mode if mode in START_MODES else DEFAULT_START_MODE, origin_ne_m, origin_deg)
     return spec, member
+
+
+def _read_origin(r: Reader, table: dict, path: str) -> tuple[tuple[float, float], tuple[float, float] | None]:
+    """origin_m = [north, east], or origin_lat_deg with origin_lon_deg: (north, east) m and
+    (lat, lon) deg or None; the home point itself when neither is given."""
+    by_degrees = [key for key in ("origin_lat_deg", "origin_lon_deg") if key in table]
+    if "origin_m" in table:
+        if by_degrees:
+            r.problem(f"{path}.origin_m", f"give origin_m or origin_lat_deg and origin_lon_deg, not both "
+                      f"(got origin_m and {' and '.join(by_degrees)})")
+            return (0.0, 0.0), None
+        pair = r.pair(table, "origin_m", path, shape="[north_m, east_m]")
+        if pair is not None and math.hypot(*pair) > MAX_ORIGIN_DISTANCE_M:
+            r.problem(f"{path}.origin_m", f"expected an EKF origin within {MAX_ORIGIN_DISTANCE_M / 1000:g} km "
+                      f"of [home], got {math.hypot(*pair) / 1000:.1f} km away")
+            return (0.0, 0.0), None
+        return pair or (0.0, 0.0), None
+    if not by_degrees:
+        return (0.0, 0.0), None
+    if len(by_degrees) == 1:
+        other = "origin_lon_deg" if by_degrees[0] == "origin_lat_deg" else "origin_lat_deg"
+        r.problem(f"{path}.{other}", f"missing key (expected a number: {by_degrees[0]} needs {other} too)")
+        return (0.0, 0.0), None
+    before = len(r.problems)
+    lat_deg = r.number(table, "origin_lat_deg", path)
+    lon_deg = r.number(table, "origin_lon_deg", path)
+    if len(r.problems) > before:
+        return (0.0, 0.0), None
+    if not -89.0 <= lat_deg <= 89.0:
+        r.problem(f"{path}.origin_lat_deg", f"expected a latitude in [-89, 89], got {lat_deg:g}")
+        return (0.0, 0.0), None
+    if not -180.0 <= lon_deg <= 180.0:
+        r.problem(f"{path}.origin_lon_deg", f"expected a longitude in [-180, 180], got {lon_deg:g}")
+        return (0.0, 0.0), None
+    return (0.0, 0.0), (lat_deg, lon_deg)
 
 
 def _read_link(r: Reader, table: dict, path: str, name: str, is_root: bool) -> Member:
