@@ -39,7 +39,8 @@ def check_origins(r: Reader, fleet: VehicleTables, home: Home) -> None:
     for spec in fleet.specs:
         if spec.origin_deg is None:
             continue
-        north_m, east_m, _ = frame.from_geodetic(*map(math.radians, spec.origin_deg), home.alt_m)
+        lat_deg, lon_deg = spec.origin_deg
+        north_m, east_m, _ = frame.from_geodetic(math.radians(lat_deg), math.radians(lon_deg), home.alt_m)
         distance_m = math.hypot(north_m, east_m)
         if distance_m > MAX_ORIGIN_DISTANCE_M:
             r.problem(fleet.key(spec.name, "origin_lat_deg"),
