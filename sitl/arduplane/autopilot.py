@@ -8,8 +8,8 @@ What each part follows in ArduPlane:
 - Mode entry (``Mode::enter``, ArduPlane/mode.cpp): clears the forced attitude, the
   GUIDED airspeed, altitude and heading targets and DO_CHANGE_SPEED's airspeed. GUIDED and
   LOITER then loiter about the present position at the present altitude
-  (``ModeGuided::_enter``, ``Plane::do_loiter_at_location``), RTL about home at
-  RTL_ALTITUDE (``ModeRTL::_enter``, ``Plane::do_RTL``), CIRCLE holds the present altitude.
+  (``ModeGuided::_enter``, ``Plane::do_loiter_at_location``), RTL about the aircraft's own
+  home (where it armed: its EKF origin) at RTL_ALTITUDE (``ModeRTL::_enter``, ``Plane::do_RTL``), CIRCLE holds the present altitude.
 - Bank (``ModeGuided::update``; ``Plane::calc_nav_roll``, ArduPlane/Attitude.cpp): in
   GUIDED a forced roll younger than GUIDED_TIMEOUT, else a GUIDED_CHANGE_HEADING heading,
   else the loiter about the guided point; in LOITER and RTL the loiter; then within
@@ -110,6 +110,8 @@ class Autopilot:
     params: Parameters
     state: VehicleState
     mode: Mode = Mode.LOITER
+    #: Where it armed, m north and east of the mission's home: its own home, where RTL goes.
+    home_ne_m: tuple[float, float] = (0.0, 0.0)
     targets: Targets = field(init=False)
     report: NavReport = field(default_factory=NavReport)
 
@@ -131,7 +133,7 @@ class Autopilot:
             targets.altitude_m = state.altitude_m
         elif mode is Mode.RTL:
             rtl_altitude_m = self.params["RTL_ALTITUDE"]
-            targets.centre_ne_m = (0.0, 0.0)
+            targets.centre_ne_m = self.home_ne_m
             targets.altitude_m = state.altitude_m if rtl_altitude_m == -1.0 else rtl_altitude_m
         self.targets = targets
         self.altitude_command_m = state.altitude_m

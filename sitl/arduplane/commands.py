@@ -30,7 +30,8 @@ libraries/GCS_MAVLink/GCS_Common.cpp):
   DENIED for a non-zero param3, a message not streamed or an interval below -1;
   GET_MESSAGE_INTERVAL (``handle_command_get_message_interval``); REQUEST_MESSAGE
   (``handle_command_request_message``: MESSAGE_INTERVAL asks for param2's interval, a
-  message not streamed FAILED), REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION
+  message not streamed FAILED; GPS_GLOBAL_ORIGIN, id 49, is one), REQUEST_AUTOPILOT_CAPABILITIES,
+  GET_HOME_POSITION (``handle_command_get_home_position``: HOME_POSITION and GPS_GLOBAL_ORIGIN)
   (GCS_Common.cpp); COMPONENT_ARM_DISARM: arming is accepted (always armed), disarming in
   flight FAILED. Anything else UNSUPPORTED.
 
@@ -282,7 +283,7 @@ def housekeeping_command(system: HostedSystem, c: Command) -> Answer:
     if c.command == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
         return Answer(ACCEPTED, replies=[autopilot_version(system.system_id)]) if c.param1 == 1 else Answer(FAILED)
     if c.command == mavlink.MAV_CMD_GET_HOME_POSITION:
-        return Answer(ACCEPTED, streams=["HOME_POSITION"])
+        return Answer(ACCEPTED, streams=["HOME_POSITION", "GPS_GLOBAL_ORIGIN"])  # as handle_command_get_home_position
     if c.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
         if c.param1 == 1:
             return Answer(ACCEPTED)

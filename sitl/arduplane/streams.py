@@ -38,6 +38,9 @@ STREAMS: dict[str, tuple[float | None, int | None]] = {
     "SYS_STATUS": (1.0, _EXT_STAT),
     "SYSTEM_TIME": (1.0, _EXTRA3),
     "HOME_POSITION": (0.2, None),
+    # in no stream group (``MSG_ORIGIN``): sent when home is set, on REQUEST_MESSAGE and
+    # GET_HOME_POSITION, or at a rate SET_MESSAGE_INTERVAL asks for
+    "GPS_GLOBAL_ORIGIN": (0.0, None),
     "GLOBAL_POSITION_INT": (5.0, _POSITION),
     "GPS_RAW_INT": (5.0, _EXT_STAT),
     "POSITION_TARGET_GLOBAL_INT": (1.0, _EXT_STAT),

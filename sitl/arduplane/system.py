@@ -3,10 +3,11 @@ its parameters, encoders, telemetry streams, tlog and pending texts."""
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 from aircraft import Vehicle, VehicleCommand, VehicleState
-from contract import FlownCommand, Home
+from contract import EkfOrigin, FlownCommand, Home
 from contract.wire import Mode, encoder, mavlink, system_id_of
 from sitl.arduplane.autopilot import Autopilot
 from sitl.arduplane.parameters import Parameters, arduplane_parameters
@@ -29,6 +30,7 @@ class HostSettings(Protocol):
     def tick_s(self) -> float: ...
     @property
     def failsafe_timeout_s(self) -> float: ...
+    def origin_of(self, index: int) -> EkfOrigin: ...
 
 
 class HostedSystem:
@@ -48,12 +50,18 @@ class HostedSystem:
         self.mav = encoder(self.system_id)
         self.schedule = TelemetrySchedule(config.guidance_hz, rates_hz)
         home = config.home
+        # home_*: the mission's home, the frame of the vehicle's state and of every command's
+        # position; the autopilot's own home is its EKF origin (telemetry.origin)
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = home.lat_deg, home.lon_deg, home.alt_m
+        origin = config.origin_of(index)
         self.telemetry = TelemetryEncoder(
-            self.mav, (home.lat_deg, home.lon_deg, home.alt_m), tlog_timestamp_us(config.start_unix_s, 0.0)
+            self.mav, (home.lat_deg, home.lon_deg, home.alt_m), tlog_timestamp_us(config.start_unix_s, 0.0), origin
         )
         self.tlog: TlogWriter | None = None
-        self.pending: list[mavlink.MAVLink_message] = []
+        # home is set at start: ArduPilot sends GPS_GLOBAL_ORIGIN then (AP_AHRS::set_home)
+        self.pending: list[mavlink.MAVLink_message] = [
+            mavlink.MAVLink_gps_global_origin_message(origin.lat_e7, origin.lon_e7, origin.alt_mm, 0)
+        ]
         self.state: VehicleState = vehicle.state
         self.rates = body_rates(None, self.state, config.tick_s)
         self.flown: FlownCommand = self.state.flown
@@ -61,7 +69,9 @@ class HostedSystem:
         self.params = Parameters(arduplane_parameters(
             self.system_id, vehicle.envelope, self.flown.airspeed_mps, config.failsafe_timeout_s
         ))
-        self.autopilot = Autopilot(self.params, self.state, mode)
+        north_m, east_m, _ = self.telemetry.frame.from_geodetic(
+            math.radians(origin.lat_deg), math.radians(origin.lon_deg), origin.alt_m)
+        self.autopilot = Autopilot(self.params, self.state, mode, home_ne_m=(north_m, east_m))
 
     @property
     def mode(self) -> Mode:

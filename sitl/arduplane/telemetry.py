@@ -13,8 +13,14 @@ function it follows (ArduPlane/GCS_MAVLink_Plane.cpp, libraries/GCS_MAVLink/GCS_
 - VFR_HUD (``send_vfr_hud``): true airspeed, ground speed, heading in whole degrees,
   throttle in percent (the inner loop's demand, ``VehicleState.throttle_norm``; 0 for a
   vehicle without a throttle), altitude above sea level, climb rate.
-- GLOBAL_POSITION_INT (``send_global_position_int``), LOCAL_POSITION_NED
-  (``send_local_position``, float metres about home), GPS_RAW_INT, SYSTEM_TIME, SYS_STATUS.
+- GLOBAL_POSITION_INT (``send_global_position_int``), GPS_RAW_INT, SYSTEM_TIME, SYS_STATUS.
+- LOCAL_POSITION_NED (``send_local_position``): float metres about the aircraft's own EKF
+  origin, in ArduPilot's flat-earth map of latitude and longitude (``Location::get_distance_NE``,
+  :mod:`contract.ekf_origin`), down the altitude below the origin; velocities NED at the
+  aircraft (the mission frame's turned by the convergence of the meridians).
+- HOME_POSITION (``send_home_position``) and GPS_GLOBAL_ORIGIN (``send_gps_global_origin``):
+  the aircraft's home, where it armed, is its EKF origin (as in SITL, where both are the
+  start location): the same integers in both, position 0 and q identity in HOME_POSITION.
 - NAV_CONTROLLER_OUTPUT (``GCS_MAVLINK_Plane::send_nav_controller_output``): the bank
   flown and commanded pitch, the desired course, the bearing to and distance from the
   target point, the altitude error, the airspeed error in cm/s (as ArduPlane fills that
@@ -28,7 +34,6 @@ function it follows (ArduPlane/GCS_MAVLink_Plane.cpp, libraries/GCS_MAVLink/GCS_
   seconds and the turbulence's fast part not at all): the direction it blows from,
   degrees, the length of the wind vector, vertical part included, as ``wind.length()``,
   and the vertical part, down positive (``wind.z``, NED).
-- HOME_POSITION (``send_home_position``).
 - TIMESYNC, when asked for (off by default): the autopilot's own time-sync request,
   tc1 = 0, ts1 = the simulation time in ns plus the system id (``send_timesync``), from the
   autopilot component; not the lockstep tick, which comes from the lockstep component.
@@ -40,7 +45,7 @@ import math
 from dataclasses import dataclass
 
 from aircraft import VehicleState
-from contract import degrees_e7, ned_to_geodetic
+from contract import EkfOrigin, LocalFrame, degrees_e7, local_about_origin, ned_to_geodetic
 from contract.wire import FLOWN_BASE_MODE, framer, mavlink, pack
 from sitl.arduplane.autopilot import Autopilot
 
@@ -76,6 +81,7 @@ _NAV_CONTROLLER_OUTPUT = framer("NAV_CONTROLLER_OUTPUT")
 _POSITION_TARGET_GLOBAL_INT = framer("POSITION_TARGET_GLOBAL_INT")
 _WIND = framer("WIND")
 _TIMESYNC = framer("TIMESYNC")
+_GPS_GLOBAL_ORIGIN = framer("GPS_GLOBAL_ORIGIN")
 
 
 @dataclass(frozen=True)
@@ -158,16 +164,29 @@ def wind_fields(ned_mps: tuple[float, float, float]) -> tuple[float, float, floa
 
 
 class TelemetryEncoder:
-    """Builds the telemetry packets of one system. Home is (lat deg, lon deg, alt m above
-    sea level)."""
+    """Builds the telemetry packets of one system. Home is the mission's (lat deg, lon deg,
+    alt m above sea level), the frame of the vehicle's state; origin the autopilot's EKF
+    origin and home (default: the mission's home, as the wire says it)."""
 
-    def __init__(self, mav: mavlink.MAVLink, home: tuple[float, float, float], start_unix_us: int) -> None:
+    def __init__(self, mav: mavlink.MAVLink, home: tuple[float, float, float], start_unix_us: int,
+                 origin: EkfOrigin | None = None) -> None:
         self.mav = mav
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = home
         self.start_unix_us = start_unix_us
-        self._home_lat_e7 = degrees_e7(self.home_lat_deg)
-        self._home_lon_e7 = degrees_e7(self.home_lon_deg)
+        self.frame = LocalFrame(*home)
+        self.origin = origin if origin is not None else EkfOrigin.at(*home)
         self.wind = EstimatedWind()
+        self._local_of: VehicleState | None = None
+        self._local: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+    def local_position(self, state: VehicleState) -> tuple[float, float, float, float, float]:
+        """(north, east, down m about the origin, velocity north and east m/s at the aircraft)
+        of ``state``, worked out once per state."""
+        if state is not self._local_of:
+            self._local_of = state
+            self._local = local_about_origin(self.frame, self.origin, state.north_m, state.east_m,
+                                             state.altitude_m, state.velocity_north_mps, state.velocity_east_mps)
+        return self._local
 
     def packets(
         self, names: list[str], time_s: float, state: VehicleState, autopilot: Autopilot, rates: BodyRates
@@ -179,10 +198,10 @@ class TelemetryEncoder:
         out = []
         for name in names:
             if name == "LOCAL_POSITION_NED":
+                north_m, east_m, down_m, vn_mps, ve_mps = self.local_position(state)
                 packet = _LOCAL_POSITION_NED.frame(
-                    mav, time_boot_ms, state.north_m, state.east_m,
-                    0.0 - state.altitude_m,  # 0.0 - x: no negative zeros on the wire
-                    state.velocity_north_mps, state.velocity_east_mps, 0.0 - state.climb_rate_mps,
+                    mav, time_boot_ms, north_m, east_m,
+                    0.0 + down_m, vn_mps, ve_mps, 0.0 - state.climb_rate_mps,  # 0.0 +/- x: no negative zeros
                 )
             elif name == "ATTITUDE":
                 packet = _ATTITUDE.frame(
@@ -226,6 +245,9 @@ class TelemetryEncoder:
             return _SYSTEM_TIME.frame(mav, self.start_unix_us + int(round(time_s * 1e6)), time_boot_ms)
         if name == "HOME_POSITION":
             return pack(mav, self.home_position(time_s))
+        if name == "GPS_GLOBAL_ORIGIN":
+            o = self.origin
+            return _GPS_GLOBAL_ORIGIN.frame(mav, o.lat_e7, o.lon_e7, o.alt_mm, int(round(time_s * 1e6)))
         if name == "WIND":
             assert self.wind.ned_mps is not None  # packets() has taken this tick's state in
             return _WIND.frame(mav, *wind_fields(self.wind.ned_mps))
@@ -270,8 +292,10 @@ class TelemetryEncoder:
         )
 
     def home_position(self, time_s: float) -> mavlink.MAVLink_message:
+        """HOME_POSITION: the aircraft's own home, its EKF origin."""
+        o = self.origin
         return mavlink.MAVLink_home_position_message(
-            self._home_lat_e7, self._home_lon_e7, int(round(self.home_alt_m * 1000.0)),
+            o.lat_e7, o.lon_e7, o.alt_mm,
             0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(round(time_s * 1e6)),
         )
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from aircraft import Vehicle
-from contract import DEFAULT_HOME, Clock, Fault, Home, LinkModel, tick_count
+from contract import DEFAULT_HOME, Clock, EkfOrigin, Fault, Home, LinkModel, tick_count
 from contract.wire import GUIDED_TIMEOUT_S, mode_named
 from sitl.arduplane import resolve_rates_hz
 from sitl.records import check_record_names
@@ -41,6 +41,8 @@ class BridgeConfig:
     0 turns a stream off.
     start_modes: each vehicle's flight mode at the start ("LOITER", "GUIDED", "CIRCLE"
     or "RTL"), in vehicle order; empty: LOITER for every vehicle.
+    origins: each vehicle's EKF origin and home, in vehicle order; a vehicle without one
+    has the mission's home (as GPS_GLOBAL_ORIGIN says it).
     link: every aircraft's radio (:mod:`sitl.radio.radio`; the default is perfect);
     faults: what happens to which aircraft when (:mod:`sitl.bridge.faults`).
     """
@@ -63,6 +65,7 @@ class BridgeConfig:
     out_dir: Path | None = None
     message_rates_hz: tuple[tuple[str, float], ...] = ()
     start_modes: tuple[str, ...] = ()
+    origins: tuple[EkfOrigin, ...] = ()
     link: LinkModel = field(default_factory=LinkModel)
     faults: tuple[Fault, ...] = ()
 
@@ -107,6 +110,10 @@ class BridgeConfig:
                 raise ValueError(f"BridgeConfig.start_modes: {error}") from None
         if not isinstance(self.link, LinkModel):
             raise ValueError(f"BridgeConfig.link must be a LinkModel, got {self.link!r}")
+        origins = tuple(self.origins)
+        if not all(isinstance(o, EkfOrigin) for o in origins):
+            raise ValueError(f"BridgeConfig.origins must be EkfOrigins, got {origins!r}")
+        object.__setattr__(self, "origins", origins)
         faults = tuple(self.faults)
         if not all(isinstance(f, Fault) for f in faults):
             raise ValueError(f"BridgeConfig.faults must be Faults, got {faults!r}")
@@ -123,6 +130,12 @@ class BridgeConfig:
     def home(self) -> Home:
         """The NED origin."""
         return Home(self.home_lat_deg, self.home_lon_deg, self.home_alt_m)
+
+    def origin_of(self, index: int) -> EkfOrigin:
+        """The EKF origin of vehicle ``index``."""
+        if index < len(self.origins):
+            return self.origins[index]
+        return EkfOrigin.at(self.home_lat_deg, self.home_lon_deg, self.home_alt_m)
 
     @property
     def tick_s(self) -> float:

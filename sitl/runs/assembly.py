@@ -55,6 +55,7 @@ def bridge_config(
         home_alt_m=mission.home_point.alt_m,
         out_dir=out_dir,
         start_modes=tuple(v.mode for v in mission.vehicles),
+        origins=tuple(mission.ekf_origin(v.name) for v in mission.vehicles),
         link=link,
         faults=faults,
     )

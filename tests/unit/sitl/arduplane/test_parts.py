@@ -45,7 +45,8 @@ def test_batching_keeps_order_and_fills_each_datagram(sizes, limit):
 
 def test_schedule_in_whole_ticks():
     schedule = TelemetrySchedule(20.0, resolve_rates_hz(10.0))
-    assert set(schedule.due(0)) == set(STREAMS) - {"TIMESYNC"}  # the autopilot's own requests: off
+    # off: the autopilot's own time-sync requests, and GPS_GLOBAL_ORIGIN (sent when home is set and on request)
+    assert set(schedule.due(0)) == set(STREAMS) - {"TIMESYNC", "GPS_GLOBAL_ORIGIN"}
     assert schedule.due(1) == []
     assert set(schedule.due(2)) == {"LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD", "NAV_CONTROLLER_OUTPUT"}
     assert set(schedule.due(4)) == set(schedule.due(2)) | {"GLOBAL_POSITION_INT", "GPS_RAW_INT"}
@@ -71,7 +72,8 @@ def test_arduplanes_stream_groups():
     assert stream_group(mavlink.MAV_DATA_STREAM_EXTRA1) == ["ATTITUDE"]
     assert stream_group(mavlink.MAV_DATA_STREAM_EXTRA2) == ["VFR_HUD"]
     assert set(stream_group(mavlink.MAV_DATA_STREAM_EXTRA3)) == {"SYSTEM_TIME", "WIND"}
-    assert set(stream_group(mavlink.MAV_DATA_STREAM_ALL)) == set(STREAMS) - {"HEARTBEAT", "HOME_POSITION", "TIMESYNC"}
+    assert set(stream_group(mavlink.MAV_DATA_STREAM_ALL)) == set(STREAMS) - {"HEARTBEAT", "HOME_POSITION", "GPS_GLOBAL_ORIGIN",
+                                                                         "TIMESYNC"}
 
 
 def test_request_data_stream_rates():

@@ -9,7 +9,7 @@ import pytest
 from scripted import GUIDED, change_speed, fly_scripted, roll_target, set_mode
 
 from aircraft import Unicycle
-from contract import envelope_for, ned_to_geodetic
+from contract import EkfOrigin, LocalFrame, envelope_for, local_about_origin, ned_to_geodetic
 from contract.wire import FLOWN_BASE_MODE, LOCKSTEP_COMPONENT_ID, Mode, mavlink
 from sitl.bridge import BridgeConfig
 from sitl.records import load_truth
@@ -22,6 +22,8 @@ BURSTS = N_TICKS + 1  # ticks 0..N-1 plus the final state at t = duration
 START_UNIX_S = 1_767_225_600.0
 HOME = (47.397742, 8.545594, 488.0)
 WIND_NE_MPS = (3.0, -4.0)
+FRAME = LocalFrame(*HOME)
+ORIGIN = EkfOrigin.at(*HOME)
 STREAMS = (
     "HEARTBEAT", "SYS_STATUS", "SYSTEM_TIME", "HOME_POSITION", "GLOBAL_POSITION_INT", "GPS_RAW_INT",
     "POSITION_TARGET_GLOBAL_INT", "WIND", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD", "NAV_CONTROLLER_OUTPUT",
@@ -114,11 +116,13 @@ def test_local_position_attitude_and_hud_match_truth(flight):
     for v, system_id in enumerate((1, 2, 3)):
         for m in client.of("LOCAL_POSITION_NED", system_id):
             k = truth_row(truth, m.time_boot_ms)
-            assert m.x == pytest.approx(truth.north_m[k, v], abs=1e-3)
-            assert m.y == pytest.approx(truth.east_m[k, v], abs=1e-3)
-            assert m.z == pytest.approx(-truth.altitude_m[k, v], abs=1e-3)
-            assert m.vx == pytest.approx(truth.velocity_north_mps[k, v], abs=1e-5)
-            assert m.vy == pytest.approx(truth.velocity_east_mps[k, v], abs=1e-5)
+            # about the EKF origin, home as GPS_GLOBAL_ORIGIN says it, in ArduPilot's flat map:
+            # within float32 of it (0.5 ulp below 512 m: 2**-15 m), 0.1 m off tangent-plane metres
+            x, y, z, vx, vy = local_about_origin(FRAME, ORIGIN, truth.north_m[k, v], truth.east_m[k, v],
+                                               truth.altitude_m[k, v], truth.velocity_north_mps[k, v],
+                                               truth.velocity_east_mps[k, v])
+            assert (m.x, m.y, m.z) == pytest.approx((x, y, z), abs=2.0**-15)
+            assert (m.vx, m.vy) == pytest.approx((vx, vy), abs=1e-5)
             assert m.vz == pytest.approx(-truth.climb_rate_mps[k, v], abs=1e-5)
         for m in client.of("ATTITUDE", system_id):
             k = truth_row(truth, m.time_boot_ms)
