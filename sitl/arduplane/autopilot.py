@@ -9,7 +9,8 @@ What each part follows in ArduPlane:
   GUIDED airspeed, altitude and heading targets and DO_CHANGE_SPEED's airspeed. GUIDED and
   LOITER then loiter about the present position at the present altitude
   (``ModeGuided::_enter``, ``Plane::do_loiter_at_location``), RTL about the aircraft's own
-  home (where it armed: its EKF origin) at RTL_ALTITUDE (``ModeRTL::_enter``, ``Plane::do_RTL``), CIRCLE holds the present altitude.
+  home (where it armed: its EKF origin) at RTL_ALTITUDE (``ModeRTL::_enter``,
+  ``Plane::do_RTL``), CIRCLE holds the present altitude.
 - Bank (``ModeGuided::update``; ``Plane::calc_nav_roll``, ArduPlane/Attitude.cpp): in
   GUIDED a forced roll younger than GUIDED_TIMEOUT, else a GUIDED_CHANGE_HEADING heading,
   else the loiter about the guided point; in LOITER and RTL the loiter; then within

@@ -106,5 +106,5 @@ def test_truth_stays_in_the_mission_frame(flight):
 
 
 def test_an_origin_that_is_not_an_ekf_origin_is_refused():
-    with pytest.raises(ValueError, match="BridgeConfig.origins must be EkfOrigins"):
+    with pytest.raises(ValueError, match=r"BridgeConfig\.origins must be EkfOrigins"):
         BridgeConfig(duration_s=1.0, origins=((47.0, 8.0, 488.0),))  # type: ignore[arg-type]

@@ -72,8 +72,8 @@ def test_arduplanes_stream_groups():
     assert stream_group(mavlink.MAV_DATA_STREAM_EXTRA1) == ["ATTITUDE"]
     assert stream_group(mavlink.MAV_DATA_STREAM_EXTRA2) == ["VFR_HUD"]
     assert set(stream_group(mavlink.MAV_DATA_STREAM_EXTRA3)) == {"SYSTEM_TIME", "WIND"}
-    assert set(stream_group(mavlink.MAV_DATA_STREAM_ALL)) == set(STREAMS) - {"HEARTBEAT", "HOME_POSITION", "GPS_GLOBAL_ORIGIN",
-                                                                         "TIMESYNC"}
+    ungrouped = {"HEARTBEAT", "HOME_POSITION", "GPS_GLOBAL_ORIGIN", "TIMESYNC"}
+    assert set(stream_group(mavlink.MAV_DATA_STREAM_ALL)) == set(STREAMS) - ungrouped
 
 
 def test_request_data_stream_rates():
