@@ -52,6 +52,9 @@ STREAMS: dict[str, tuple[float | None, int | None]] = {
     # the autopilot's own time-sync requests (``GCS_MAVLINK::send_timesync``): off unless asked for
     "TIMESYNC": (0.0, None),
 }
+#: Sent in the first burst whatever their rate, in the order of STREAMS (so before the
+#: first LOCAL_POSITION_NED): ArduPilot sends its origin when home is set (``AP_AHRS::set_home``).
+AT_START = frozenset({"GPS_GLOBAL_ORIGIN"})
 #: Message id -> name, of every stream.
 STREAM_NAMES: dict[int, str] = {getattr(mavlink, f"MAVLINK_MSG_ID_{name}"): name for name in STREAMS}
 _MAX_INTERVAL_MS = 60_000
@@ -90,6 +93,8 @@ class TelemetrySchedule:
         self._period = {name: period_ticks(rate, guidance_hz) for name, rate in rates_hz.items()}
 
     def due(self, tick: int) -> list[str]:
+        if tick == 0:
+            return [name for name, period in self._period.items() if period or name in AT_START]
         return [name for name, period in self._period.items() if period and tick % period == 0]
 
     def interval_us(self, name: str) -> int:

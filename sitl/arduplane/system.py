@@ -58,10 +58,7 @@ class HostedSystem:
             self.mav, (home.lat_deg, home.lon_deg, home.alt_m), tlog_timestamp_us(config.start_unix_s, 0.0), origin
         )
         self.tlog: TlogWriter | None = None
-        # home is set at start: ArduPilot sends GPS_GLOBAL_ORIGIN then (AP_AHRS::set_home)
-        self.pending: list[mavlink.MAVLink_message] = [
-            mavlink.MAVLink_gps_global_origin_message(origin.lat_e7, origin.lon_e7, origin.alt_mm, 0)
-        ]
+        self.pending: list[mavlink.MAVLink_message] = []
         self.state: VehicleState = vehicle.state
         self.rates = body_rates(None, self.state, config.tick_s)
         self.flown: FlownCommand = self.state.flown

@@ -45,8 +45,10 @@ def test_batching_keeps_order_and_fills_each_datagram(sizes, limit):
 
 def test_schedule_in_whole_ticks():
     schedule = TelemetrySchedule(20.0, resolve_rates_hz(10.0))
-    # off: the autopilot's own time-sync requests, and GPS_GLOBAL_ORIGIN (sent when home is set and on request)
-    assert set(schedule.due(0)) == set(STREAMS) - {"TIMESYNC", "GPS_GLOBAL_ORIGIN"}
+    # every stream but the autopilot's own time-sync requests; GPS_GLOBAL_ORIGIN, off, at the start only
+    assert set(schedule.due(0)) == set(STREAMS) - {"TIMESYNC"}
+    assert schedule.due(0).index("GPS_GLOBAL_ORIGIN") < schedule.due(0).index("LOCAL_POSITION_NED")
+    assert all("GPS_GLOBAL_ORIGIN" not in schedule.due(k) for k in range(1, 400))
     assert schedule.due(1) == []
     assert set(schedule.due(2)) == {"LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD", "NAV_CONTROLLER_OUTPUT"}
     assert set(schedule.due(4)) == set(schedule.due(2)) | {"GLOBAL_POSITION_INT", "GPS_RAW_INT"}
