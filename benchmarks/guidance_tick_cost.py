@@ -8,12 +8,14 @@ into a setpoint (bank, turn-efficiency calibration where there is one).
 Prints one JSON object: the median over repeats of microseconds per follower per tick.
 ``--wind-source`` (default auto) is the telemetry's wind source, where the tree has it.
 It runs against whichever checkout is first on PYTHONPATH, so the same script measures
-an older tree (one without WIND or turn efficiency skips those parts).
+an older tree (one without WIND, turn efficiency or EKF origins skips those parts; with
+them, each LOCAL_POSITION_NED is placed about its origin, as the guidance process does).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import statistics
@@ -25,6 +27,8 @@ from typing import Any
 if __name__ == "__main__" and not any(Path(p, "guidance").is_dir() for p in sys.path[1:] if p):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+with contextlib.suppress(ImportError):  # a tree from before EKF origins has neither
+    from contract import EkfOrigin, LocalFrame
 from contract.wire import mavlink
 from guidance.dialects import ArduPlane, Limits
 from guidance.guide import AircraftOutput, AircraftTelemetry
@@ -60,6 +64,11 @@ def one_run(wind_source: str | None = None) -> float:
     controller = FormationController(mission.formation)
     kwargs: dict[str, Any] = {} if wind_source is None else {"source": wind_source}
     own, parent = AircraftTelemetry(**kwargs), AircraftTelemetry(**kwargs)
+    if hasattr(own, "set_origin"):  # a tree that places each aircraft about its own EKF origin
+        frame = LocalFrame(*mission.home)
+        own, parent = AircraftTelemetry(**kwargs, frame=frame), AircraftTelemetry(**kwargs, frame=frame)
+        own.set_origin(EkfOrigin.at(*mission.home))
+        parent.set_origin(EkfOrigin.at(*mission.home))
     output = AircraftOutput(ArduPlane(), Limits(math.radians(45.0), 30.0, 65.0))
     inbox = [(messages(k, 0.0, 0.0), messages(k, 0.1, -60.0)) for k in range(TICKS)]
     start = time.perf_counter()

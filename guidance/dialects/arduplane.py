@@ -22,6 +22,9 @@ Facts from ArduPlane's source (ArduPilot/ardupilot, ArduPlane 4.5/4.6):
 - MAV_CMD_GUIDED_CHANGE_ALTITUDE: FAILED outside GUIDED, DENIED for z = 0 or -1 and for a
   frame with no altitude meaning; z = altitude, m, in the command's frame; param3 = climb
   rate, 0 for as fast as it may.
+- The EKF origin: MAV_CMD_REQUEST_MESSAGE with param1 = 49 (``handle_command_request_message``)
+  sends GPS_GLOBAL_ORIGIN, which is in no stream group (``MSG_ORIGIN``); ArduPilot also sends
+  it when home is set (``AP_AHRS::set_home``) and with MAV_CMD_GET_HOME_POSITION.
 - Streams: MAV_CMD_SET_MESSAGE_INTERVAL (param1 = message id, param2 = interval, us;
   param3 must be 0), and REQUEST_DATA_STREAM by stream group for older firmware.
 - Parameters (ArduPlane/Parameters.cpp, 4.5 names): ROLL_LIMIT_DEG (deg), AIRSPEED_MIN and
@@ -125,6 +128,13 @@ class ArduPlane:
     def read_parameter(self, mav: mavlink.MAVLink, target: Target, name: str) -> Packet:
         message = mavlink.MAVLink_param_request_read_message(target.system, target.component, name.encode(), -1)
         return Packet(pack(mav, message))
+
+    def request_origin(self, mav: mavlink.MAVLink, target: Target) -> list[Packet]:
+        data = _COMMAND_LONG.frame(
+            mav, target.system, target.component, mavlink.MAV_CMD_REQUEST_MESSAGE, 0,
+            mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, 0, 0, 0, 0, 0, 0,
+        )
+        return [Packet(data, mavlink.MAV_CMD_REQUEST_MESSAGE)]
 
     def sendable_altitude(self, altitude_m: float) -> bool:
         # ArduPlane refuses z = 0 and z = -1 (its "unset" value), compared as float32

@@ -103,6 +103,9 @@ class OutputDialect(Protocol):
     def read_parameter(self, mav: mavlink.MAVLink, target: Target, name: str) -> Packet:
         """Ask for one parameter's value."""
 
+    def request_origin(self, mav: mavlink.MAVLink, target: Target) -> list[Packet]:
+        """Ask for the autopilot's EKF origin (GPS_GLOBAL_ORIGIN), which its LOCAL_POSITION_NED is about."""
+
     def sendable_altitude(self, altitude_m: float) -> bool:
         """Whether an altitude command of ``altitude_m`` (above home) would be accepted."""
 

@@ -2,8 +2,9 @@
 
 At start the session waits for the autopilot's HEARTBEAT (which also says which output
 dialect it speaks, :func:`guidance.dialects.registry.dialect_for`), reads the parameters that give
-its roll and airspeed limits, asks for the streams the guidance reads and waits for them,
-then asks for the mode that takes external commands (GUIDED on ArduPlane) and checks the
+its roll and airspeed limits, asks for the streams the guidance reads and for its EKF
+origin (GPS_GLOBAL_ORIGIN: no two autopilots' LOCAL_POSITION_NED share one) and waits for
+them, then asks for the mode that takes external commands (GUIDED on ArduPlane) and checks the
 answer. Nothing is commanded before that, and an aircraft that will not go raises a
 :class:`HandshakeError` that names it.
 
@@ -29,6 +30,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
+from contract import EkfOrigin
 from contract.wire import AUTOPILOT_COMPONENT, mavlink
 from guidance.dialects import Limits, OutputDialect, Packet, Target, UnsupportedAutopilotError, dialect_for
 
@@ -65,8 +67,8 @@ class Phase(StrEnum):
 
 
 class HandshakeError(RuntimeError):
-    """An aircraft that cannot be flown: no heartbeat, missing parameters or streams, or a
-    mode it will not enter. The message names it."""
+    """An aircraft that cannot be flown: no heartbeat, missing parameters, streams or EKF
+    origin, or a mode it will not enter. The message names it."""
 
 
 @dataclass(frozen=True)
@@ -169,6 +171,11 @@ class AutopilotSession:
         self._reengaging = False
         self._engage_asked = False
         self.parameter_values: dict[str, float] = {}  # by parameter name, as read
+        #: The autopilot's EKF origin, the last GPS_GLOBAL_ORIGIN (None before one); how often
+        #: it changed after the first (an EKF origin reset), and malformed ones dropped.
+        self.origin: EkfOrigin | None = None
+        self.origin_changes = 0
+        self.bad_origins = 0
         self._seen_streams: set[int] = set()
         self._refusal: str | None = None
         self._step_start_s: float | None = None
@@ -198,6 +205,8 @@ class AutopilotSession:
             self.parameter_values[message.param_id] = float(message.param_value)
         elif kind == mavlink.MAVLINK_MSG_ID_COMMAND_ACK:
             return self._on_ack(message, now_s)
+        elif kind == mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN:
+            self._on_origin(message)
         elif kind in self._rates_hz:
             self._seen_streams.add(kind)
         return None
@@ -239,6 +248,16 @@ class AutopilotSession:
             self._released_to = None
             self._reengaging, self._engage_asked, self._attempts, self._refusal = True, False, 0, None
             self._enter(Phase.ENGAGE, now_s)
+
+    def _on_origin(self, message: Any) -> None:
+        try:
+            origin = EkfOrigin(int(message.latitude), int(message.longitude), int(message.altitude))
+        except ValueError:
+            self.bad_origins += 1  # a latitude beyond the poles: no origin to place anything about
+            return
+        if self.origin is not None and origin != self.origin:
+            self.origin_changes += 1
+        self.origin = origin
 
     def _commanding(self, now_s: float) -> None:
         if self._reengaging:
@@ -318,13 +337,16 @@ class AutopilotSession:
         assert self.dialect is not None
         missing = [q for q in self.dialect.parameters if not any(n in self.parameter_values for n, _ in q.names)]
         streams = [msg_id for msg_id in self._rates_hz if msg_id not in self._seen_streams]
-        if not missing and not streams and self._streams_asked:
+        if not missing and not streams and self.origin is not None and self._streams_asked:
             self.limits = self._read_limits()
             self._enter(Phase.ENGAGE, now_s)
             return self._engage(now_s)
         if self._overdue(now_s, self.timing.step_timeout_s):
             absent = [f"parameter {' or '.join(n for n, _ in q.names)}" for q in missing]
             absent += [f"stream {mavlink.mavlink_map[i].msgname}" for i in streams]
+            if self.origin is None:
+                absent.append("GPS_GLOBAL_ORIGIN (its EKF origin, without which its LOCAL_POSITION_NED "
+                              "cannot be placed)")
             raise self._fail(f"no {', no '.join(absent)} within {self.timing.step_timeout_s:g} s")
         packets: list[Packet] = []
         if self._streams_fallback_due:
@@ -336,6 +358,8 @@ class AutopilotSession:
             # at every retry: streams that already flow may be too slow, and a lost request
             # (for WIND, which is not waited for) would leave its stream at the default rate
             packets += self.dialect.request_streams(self._mav, self.target, self._rates_hz | self._optional_hz)
+            if self.origin is None:
+                packets += self.dialect.request_origin(self._mav, self.target)
             if self._streams_asked and streams:  # still silent after a retry: ask the older way too
                 packets += self.dialect.request_streams_fallback(self._mav, self.target, self._rates_hz)
             self._streams_asked += 1

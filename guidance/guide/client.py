@@ -29,7 +29,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from contract import LOCKSTEP_SPIN_S, Clock, coordinated_turn_rate_rps
+from contract import LOCKSTEP_SPIN_S, Clock, LocalFrame, coordinated_turn_rate_rps
 from contract.wire import LOCKSTEP_COMPONENT_ID, LOCKSTEP_SYSTEM_ID, GuidanceEnd, batch_packets, framer, mavlink
 from guidance.guide.autopilot import AutopilotSession, HandshakeError, Phase, Timing
 from guidance.guide.commands import AircraftOutput, AirspeedRule
@@ -54,10 +54,11 @@ _HEARTBEAT = framer("HEARTBEAT")
 _ID_TIMESYNC = mavlink.MAVLINK_MSG_ID_TIMESYNC
 _ID_STATUSTEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT
 _ID_LOCAL = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+_ID_ORIGIN = mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
 #: What the guidance decodes; the rest of each datagram is stepped over undecoded.
 _WANTED = frozenset((
     *STREAMS, *OPTIONAL_STREAMS, _ID_TIMESYNC, _ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_HEARTBEAT,
-    mavlink.MAVLINK_MSG_ID_PARAM_VALUE, mavlink.MAVLINK_MSG_ID_COMMAND_ACK,
+    mavlink.MAVLINK_MSG_ID_PARAM_VALUE, mavlink.MAVLINK_MSG_ID_COMMAND_ACK, _ID_ORIGIN,
 ))
 _Link = FastUdpLink | PymavlinkLink | GuidanceEnd
 
@@ -100,10 +101,11 @@ class GuidanceClient:
         rates = dict.fromkeys(STREAMS, mission.rates.telemetry_hz)
         optional = dict.fromkeys(OPTIONAL_STREAMS, mission.rates.telemetry_hz)
         fresh_s = max(WIND_FRESH_S, 3.0 / mission.rates.telemetry_hz)  # a few missed WINDs are not stale
+        frame = LocalFrame(*mission.home)  # the one frame every aircraft is placed in
         self._aircraft = {
             name: FlownAircraft(name, self.plan.link_of[name],
                             AutopilotSession(name, mission.system_id(name), self._mav, rates, timing, optional),
-                            AircraftTelemetry(source=wind_source, wind_fresh_s=fresh_s))
+                            AircraftTelemetry(source=wind_source, wind_fresh_s=fresh_s, frame=frame))
             for name in names
         }
         self._by_system = {(a.link, a.session.system_id): a for a in self._aircraft.values()}
@@ -202,6 +204,8 @@ class GuidanceClient:
         if msg_id == _ID_STATUSTEXT and "mission end" in m.text:
             self.result.ended_by_bridge = True
         ack = aircraft.session.on_message(m, self._time_s)
+        if msg_id == _ID_ORIGIN and aircraft.session.origin is not None:
+            aircraft.telemetry.set_origin(aircraft.session.origin)
         if ack is not None and aircraft.output is not None:
             aircraft.output.on_ack(ack.command, ack.result == mavlink.MAV_RESULT_ACCEPTED)
         return None

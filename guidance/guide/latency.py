@@ -130,6 +130,7 @@ class LatencyCompensation:
         each aircraft's delay estimate."""
         result.telemetry_reordered = sum(t.reordered for t in telemetry.values())
         result.telemetry_repeated = sum(t.repeated for t in telemetry.values())
+        result.telemetry_unplaced = sum(t.unplaced for t in telemetry.values())
         result.stale_motions = self.stale_motions
         result.link_delay_s = {name: self.delay_s(name) for name in self.links}
 

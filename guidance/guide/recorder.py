@@ -56,7 +56,10 @@ class GuideResult:
     end (None: the acting root, or lost; ``(profile)``: the root's continued profile).
     endpoint went silent before the end. signing_dropped: with a signing key, the packets
     received that were dropped unverified, by reason (``unsigned``, ``bad_signature``,
-    ``replayed``, ``garbage``; docs/security.md).
+    ``replayed``, ``garbage``; docs/security.md). origin_changes: EKF origin resets seen
+    (a GPS_GLOBAL_ORIGIN other than the one held), each taken; ``aircraft`` holds each one's
+    origin, its changes and malformed origins dropped; telemetry_unplaced: LOCAL_POSITION_NEDs
+    dropped for coming before their aircraft's origin.
     """
 
     ticks: int = 0
@@ -65,11 +68,13 @@ class GuideResult:
     airspeed_commands_sent: int = 0
     altitude_commands_sent: int = 0
     command_failures: int = 0
+    origin_changes: int = 0
     telemetry_received: int = 0
     datagrams_undecoded: int = 0
     autopilot_timesync_requests: int = 0
     telemetry_reordered: int = 0
     telemetry_repeated: int = 0
+    telemetry_unplaced: int = 0
     stale_motions: int = 0
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
@@ -236,9 +241,13 @@ def tally(result: GuideResult, aircraft: Mapping[str, tuple[AutopilotSession, Ai
             "phase": session.phase.value,
             "parameters": session.parameter_values,
             "output": None if output is None else asdict(output.counts),
+            "origin": None if session.origin is None else asdict(session.origin),
+            "origin_changes": session.origin_changes,
+            "bad_origins": session.bad_origins,
         }
     counts = [output.counts for _, output in aircraft.values() if output is not None]
     result.setpoints_sent = sum(c.attitude_targets for c in counts)
     result.airspeed_commands_sent = sum(c.airspeed_commands for c in counts)
     result.altitude_commands_sent = sum(c.altitude_commands for c in counts)
     result.command_failures = sum(session.acks.failures() for session, _ in aircraft.values())
+    result.origin_changes = sum(session.origin_changes for session, _ in aircraft.values())

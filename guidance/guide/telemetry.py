@@ -1,6 +1,6 @@
 """What the guidance reads of one aircraft, and the :class:`Motion` it makes of it.
 
-Position from LOCAL_POSITION_NED (float metres about home), airspeed from VFR_HUD, the wind
+Position from LOCAL_POSITION_NED, airspeed from VFR_HUD, the wind
 from WIND, estimated, or from WIND with the gusts it lags taken from the nose
 (:class:`WindSource`), and as heading the air-relative track angle:
 the direction of LOCAL_POSITION_NED's ground velocity less the wind
@@ -9,6 +9,15 @@ rate is that track's rate, each sample stamped with its time_boot_ms
 (:class:`guidance.motion.track.TrackRateEstimator`). ATTITUDE's yaw differs from the track by the
 sideslip and is only read for the wind estimate; its yawspeed is the body rate r, about
 psi' cos(phi), not the turn rate of eq. (1), so it is not read.
+
+LOCAL_POSITION_NED is about the aircraft's own EKF origin, in its autopilot's local map
+(ArduPilot's flat earth), and no two aircraft share one: each sample is placed in the
+mission's frame (north and east on the tangent plane at the mission's home, altitude above
+it, velocities in its axes; :class:`contract.ekf_origin.OriginPlacement`, worked out once per
+origin) as it comes, from the last GPS_GLOBAL_ORIGIN (:meth:`AircraftTelemetry.set_origin`).
+A sample that comes before any origin cannot be placed: it is dropped and counted
+(``unplaced``). A new origin (an EKF origin reset) places what comes after it; the shared
+frame does not move, so nothing already taken in changes.
 
 A LOCAL_POSITION_NED sample is taken in (wind, track, estimate) when the next one comes or
 when guidance asks for the motion, whichever is first, so the ATTITUDE and VFR_HUD of the
@@ -36,6 +45,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
 
+from contract import EkfOrigin, LocalFrame, OriginPlacement
 from contract.wire import mavlink
 from guidance.law import Motion, cos_sin, measured_motion
 from guidance.motion import GustWind, TrackRateEstimator, WindEstimator, WindSource, air_track_rad, wind_from_message
@@ -84,14 +94,27 @@ class WindObservation:
     speed_mps: float
 
 
+class PlacedPosition:
+    """A LOCAL_POSITION_NED placed in the mission's frame, with its fields' names: its
+    time_boot_ms; x, y north and east of the mission's home, m; z down, m (minus the altitude
+    above home); vx, vy, vz, m/s, in the mission frame's axes."""
+
+    __slots__ = ("time_boot_ms", "vx", "vy", "vz", "x", "y", "z")
+
+    def __init__(self, time_boot_ms: int, x: float, y: float, z: float, vx: float, vy: float, vz: float) -> None:
+        self.time_boot_ms = time_boot_ms
+        self.x, self.y, self.z = x, y, z
+        self.vx, self.vy, self.vz = vx, vy, vz
+
+
 class AircraftTelemetry:
     """The newest LOCAL_POSITION_NED, ATTITUDE, VFR_HUD and WIND of one system, its wind and
     its air-relative track and track rate."""
 
     __slots__ = ("_context_ms", "_estimate_offset", "_message_wind", "_pending", "_vfr_ms", "_wind_time_s",
-                 "attitude", "estimator", "gusts",
-                 "local", "observation", "reordered", "repeated", "source", "track", "vfr", "wind_fresh_s",
-                 "with_velocity")
+                 "attitude", "estimator", "frame", "gusts",
+                 "local", "observation", "placement", "reordered", "repeated", "source", "track", "unplaced", "vfr",
+                 "wind_fresh_s", "with_velocity")
 
     def __init__(
         self,
@@ -100,9 +123,17 @@ class AircraftTelemetry:
         wind_fresh_s: float = WIND_FRESH_S,
         estimator: WindEstimator | None = None,
         with_velocity: bool = False,
+        frame: LocalFrame | None = None,
     ) -> None:
+        #: The shared frame every position is placed in (the mission's home), and how this
+        #: aircraft's LOCAL_POSITION_NED is placed there (None before its origin came). Without
+        #: a frame, LOCAL_POSITION_NED is taken as given: for callers that feed positions
+        #: already in one frame (tests, benchmarks); the guidance process always gives one.
+        self.frame = frame
+        self.placement: OriginPlacement | None = None
+        self.unplaced = 0
+        self.local: Any = None  # a PlacedPosition (a LOCAL_POSITION_NED without a frame)
         # pymavlink's messages carry no types
-        self.local: Any = None
         self.attitude: Any = None
         self.vfr: Any = None
         self.track = TrackRateEstimator(track_window_s)
@@ -127,10 +158,19 @@ class AircraftTelemetry:
     def on_message(self, message: Any, msg_id: int) -> bool:
         """Keep ``message`` if it is one of the streams read; returns whether it was."""
         if msg_id == ID_LOCAL:
-            if self._is_newer(message, self.local):
+            placement = self.placement
+            if placement is None and self.frame is not None:
+                self.unplaced += 1
+            elif self._is_newer(message, self.local):
                 self._take_sample()
                 self._pending = True
-                self.local = message
+                if placement is None:
+                    self.local = message
+                else:
+                    north_m, east_m, altitude_m, vn_mps, ve_mps = placement.place(
+                        message.x, message.y, message.z, message.vx, message.vy)
+                    self.local = PlacedPosition(message.time_boot_ms, north_m, east_m, -altitude_m, vn_mps, ve_mps,
+                                                message.vz)
         elif msg_id == ID_ATTITUDE:
             if self._is_newer(message, self.attitude):
                 self.attitude = message
@@ -151,6 +191,13 @@ class AircraftTelemetry:
         else:
             return False
         return True
+
+    def set_origin(self, origin: EkfOrigin) -> None:
+        """Place this aircraft's LOCAL_POSITION_NED about ``origin`` in the frame from now on."""
+        if self.frame is None:
+            raise ValueError("an origin needs a frame to place positions in (AircraftTelemetry(frame=...))")
+        if self.placement is None or self.placement.origin != origin:
+            self.placement = OriginPlacement(origin, self.frame)
 
     def _is_newer(self, message: Any, held: Any) -> bool:
         """Whether ``message`` is later than ``held`` by time_boot_ms; counts it when not."""
@@ -236,10 +283,10 @@ class AircraftTelemetry:
         """Take the pending LOCAL_POSITION_NED in: feed the estimator (when the ATTITUDE and
         VFR_HUD held are of its instant), pick the wind, and add the air velocity's direction
         to the track rate."""
-        if not self._pending or self.attitude is None or self.vfr is None:
+        local, attitude = self.local, self.attitude
+        if not self._pending or local is None or attitude is None or self.vfr is None:
             return
         self._pending = False
-        local, attitude = self.local, self.attitude
         time_s = local.time_boot_ms / 1000.0
         velocity = (float(local.vx), float(local.vy))
         nose = None

@@ -24,8 +24,10 @@ from arduplane_link import (
     unicycle,
 )
 
-from contract import DEFAULT_HOME, Gust
+from contract import DEFAULT_HOME, EkfOrigin, Gust, LocalFrame, local_about_origin
 from sitl.arduplane import EKF_WIND_TIME_CONSTANT_S
+
+DEFAULT_HOME_TUPLE = (DEFAULT_HOME.lat_deg, DEFAULT_HOME.lon_deg, DEFAULT_HOME.alt_m)
 
 pytestmark = pytest.mark.sitl
 
@@ -278,14 +280,17 @@ def test_global_position_int_units(turning):
         assert abs(math.remainder(m.hdg / 100 - math.degrees(truth.heading_rad[k, 0]), 360)) <= 0.01
 
 
-def test_local_position_ned_is_north_east_down_from_home(turning):
-    # send_local_position: from the EKF origin (home here), NED, m and m/s.
+def test_local_position_ned_is_north_east_down_from_the_ekf_origin(turning):
+    # send_local_position: from the EKF origin (home, as GPS_GLOBAL_ORIGIN says it, here), in
+    # Location::get_distance_NE's flat map, down the altitude below the origin, m and m/s:
+    # 0.13 % off tangent-plane metres (7 cm at 59 m north), float32 of it (atol 1e-4 m).
     truth = turning.truth
+    frame, origin = LocalFrame(*DEFAULT_HOME_TUPLE), EkfOrigin.at(*DEFAULT_HOME_TUPLE)
     for k, m in steady(turning, "LOCAL_POSITION_NED"):
-        np.testing.assert_allclose(
-            (m.x, m.y, m.z, m.vx, m.vy, m.vz),
-            (truth.north_m[k, 0], truth.east_m[k, 0], -truth.altitude_m[k, 0], truth.velocity_north_mps[k, 0],
-             truth.velocity_east_mps[k, 0], -truth.climb_rate_mps[k, 0]), rtol=1e-6, atol=1e-4)
+        expected = local_about_origin(frame, origin, truth.north_m[k, 0], truth.east_m[k, 0], truth.altitude_m[k, 0],
+                                      truth.velocity_north_mps[k, 0], truth.velocity_east_mps[k, 0])
+        np.testing.assert_allclose((m.x, m.y, m.z, m.vx, m.vy, m.vz), (*expected, -truth.climb_rate_mps[k, 0]),
+                                   rtol=1e-6, atol=1e-4)
 
 
 def test_vfr_hud_units(turning):

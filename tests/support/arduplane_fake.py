@@ -6,7 +6,11 @@ ArduPlane/mode_guided.cpp, libraries/GCS_MAVLink/GCS_Common.cpp): PARAM_VALUE fo
 names it has and silence for the rest, DO_SET_MODE -> ACCEPTED or FAILED, SET_MODE with no
 COMMAND_ACK, GUIDED_CHANGE_SPEED / _ALTITUDE -> FAILED outside GUIDED or outside the
 airspeed limits, DENIED for a non-airspeed speed type or an altitude of 0 or -1, and
-SET_ATTITUDE_TARGET read through the inverted type_mask, in GUIDED only.
+SET_ATTITUDE_TARGET read through the inverted type_mask, in GUIDED only. Each aircraft has
+the mission's EKF origin for it (Mission.ekf_origin): its LOCAL_POSITION_NED is about that
+origin (contract.local_about_origin); GPS_GLOBAL_ORIGIN is sent in the first burst, as
+ArduPilot sends it when home is set, and on REQUEST_MESSAGE(49) (``origin=False``: never
+sent, the request acknowledged, as ArduPilot does with no origin yet).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from aircraft import VehicleCommand
+from contract import EkfOrigin, LocalFrame, local_about_origin
 from guidance.guide import GuidanceClient
 from sitl.mission import load_mission
 from sitl.runs import build_vehicles
@@ -70,8 +75,13 @@ class FakeArduPlane:
     """Aircraft on one UDP port, ticked in lockstep (TIMESYNC from system 1, component 25)
     or on the wall clock (``lockstep=False``, no TIMESYNC at all)."""
 
-    def __init__(self, mission, params=None, refuse_guided=(), lockstep=True, extra_timesync=False) -> None:
+    def __init__(self, mission, params=None, refuse_guided=(), lockstep=True, extra_timesync=False,
+                 origin=True) -> None:
         self.hz = mission.rates.guidance_hz
+        self.frame = LocalFrame(*mission.home)
+        self.origins = {mission.system_id(v.name): mission.ekf_origin(v.name) for v in mission.vehicles}
+        self.home_origin = EkfOrigin.at(*mission.home)  # of an aircraft moved to another system id
+        self.answer_origin = origin
         self.aircraft = {
             mission.system_id(v.name): FakeAircraft(mission.system_id(v.name), v.north_m, v.east_m,
                                                      v.heading_rad, v.airspeed_mps)
@@ -119,8 +129,9 @@ class FakeArduPlane:
             if self.tick % int(self.hz) == 0:
                 out.append(_pack(mav, apm.MAVLink_heartbeat_message(
                     apm.MAV_TYPE_FIXED_WING, apm.MAV_AUTOPILOT_ARDUPILOTMEGA, 0x99, a.mode, apm.MAV_STATE_ACTIVE, 3)))
-            out.append(_pack(mav, apm.MAVLink_local_position_ned_message(t_ms, a.north_m, a.east_m, -a.altitude_m,
-                                                                         vn, ve, 0.0)))
+            if self.tick == 0:  # home set at boot: ArduPilot sends its origin then (AP_AHRS::set_home)
+                out += self._origin_message(sid)
+            out.append(self._local_position(sid, t_ms, a.north_m, a.east_m, a.altitude_m, vn, ve))
             out.append(_pack(mav, apm.MAVLink_attitude_message(t_ms, a.bank_rad, 0.0, a.heading_rad, 0.0, 0.0, 0.0)))
             out.append(_pack(mav, apm.MAVLink_vfr_hud_message(a.airspeed_mps, a.airspeed_mps, 0, 0, a.altitude_m, 0.0)))
         if self.extra_timesync:  # the autopilot's own request: never a tick
@@ -128,6 +139,20 @@ class FakeArduPlane:
         if self.lockstep:
             out.append(_pack(self.clock, apm.MAVLink_timesync_message(0, t_ms * 1_000_000)))
         return b"".join(out)
+
+    def _origin(self, sid) -> EkfOrigin:
+        return self.origins.get(sid, self.home_origin)
+
+    def _origin_message(self, sid) -> list[bytes]:
+        """GPS_GLOBAL_ORIGIN of ``sid`` (none with ``origin=False``)."""
+        o = self._origin(sid)
+        if not self.answer_origin:
+            return []
+        return [_pack(self.encoders[sid], apm.MAVLink_gps_global_origin_message(o.lat_e7, o.lon_e7, o.alt_mm, 0))]
+
+    def _local_position(self, sid, t_ms, north_m, east_m, altitude_m, vn, ve) -> bytes:
+        x, y, z, vx, vy = local_about_origin(self.frame, self._origin(sid), north_m, east_m, altitude_m, vn, ve)
+        return _pack(self.encoders[sid], apm.MAVLink_local_position_ned_message(t_ms, x, y, z, vx, vy, 0.0))
 
     # --- what ArduPlane does with what comes in
     def _handle(self, msg) -> bool:
@@ -152,6 +177,10 @@ class FakeArduPlane:
             if ok:
                 a.mode = int(msg.param2)
             self.send(self._ack(sid, msg, msg.command, apm.MAV_RESULT_ACCEPTED if ok else apm.MAV_RESULT_FAILED))
+        elif kind == "COMMAND_LONG" and msg.command == apm.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == 49:
+            self.send(self._ack(sid, msg, msg.command, apm.MAV_RESULT_ACCEPTED))
+            for packet in self._origin_message(sid):
+                self.send(packet)
         elif kind == "COMMAND_LONG":
             known = msg.command == apm.MAV_CMD_SET_MESSAGE_INTERVAL
             result = apm.MAV_RESULT_ACCEPTED if known else apm.MAV_RESULT_UNSUPPORTED
@@ -285,8 +314,10 @@ class VehicleArduPlane(FakeArduPlane):
             if self.tick % int(self.hz) == 0:
                 out.append(_pack(mav, apm.MAVLink_heartbeat_message(
                     apm.MAV_TYPE_FIXED_WING, apm.MAV_AUTOPILOT_ARDUPILOTMEGA, 0x99, a.mode, apm.MAV_STATE_ACTIVE, 3)))
-            out.append(_pack(mav, apm.MAVLink_local_position_ned_message(
-                t_ms, s.north_m, s.east_m, -s.altitude_m, s.velocity_north_mps, s.velocity_east_mps, 0.0)))
+            if self.tick == 0:
+                out += self._origin_message(sid)
+            out.append(self._local_position(sid, t_ms, s.north_m, s.east_m, s.altitude_m, s.velocity_north_mps,
+                                            s.velocity_east_mps))
             out.append(_pack(mav, apm.MAVLink_attitude_message(t_ms, s.bank_rad, 0.0, s.heading_rad, 0.0, 0.0, 0.0)))
             out.append(_pack(mav, apm.MAVLink_vfr_hud_message(s.airspeed_mps, s.ground_speed_mps, 0, 0,
                                                               s.altitude_m, 0.0)))
