@@ -10,6 +10,9 @@ rotated from ECEF into the home frame (so the position's rate of change is the v
 exactly) and headings measured from local north are corrected by the convergence of the
 meridians.
 
+An autopilot's own local frame, about its EKF origin, is not this frame:
+:mod:`contract.ekf_origin` places its points here.
+
 All angles in radians unless a name says ``_deg``; lengths in metres.
 """
 
