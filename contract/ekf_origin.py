@@ -131,12 +131,14 @@ class OriginPlacement:
 
 
 def local_about_origin(frame: LocalFrame, origin: EkfOrigin, north_m: float, east_m: float, altitude_m: float,
-                       vn_mps: float, ve_mps: float) -> tuple[float, float, float, float, float]:
+                       vn_mps: float, ve_mps: float, near: tuple[float, float] | None = None
+                       ) -> tuple[float, float, float, float, float]:
     """What an autopilot with EKF ``origin`` reports (LOCAL_POSITION_NED's north, east, down,
     m, and velocity north and east, m/s, at the aircraft) of a point at ``frame``'s north,
     east and altitude above its home, moving at (vn, ve) in its axes: the inverse of
-    :meth:`OriginPlacement.place`."""
-    lat, lon, height_m = frame.to_geodetic(north_m, east_m, altitude_m)
+    :meth:`OriginPlacement.place`. near: a (lat, lon) rad close by, for
+    :meth:`LocalFrame.to_geodetic`."""
+    lat, lon, height_m = frame.to_geodetic(north_m, east_m, altitude_m, near)
     north_o, east_o, down_o = origin.local_from_geodetic(lat, lon, height_m)
     gamma = (lon - frame.home_lon_rad) * math.sin(0.5 * (lat + frame.home_lat_rad))  # heading_to_local
     cos_g, sin_g = math.cos(gamma), math.sin(gamma)

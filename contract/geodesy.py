@@ -162,17 +162,23 @@ class LocalFrame:
         n, e, _ = self.ned_from_ecef(*geodetic_to_ecef(lat_rad, lon_rad, height_m))
         return n, e, height_m - self.home_alt_m
 
-    def to_geodetic(self, north_m: float, east_m: float, altitude_m: float) -> Vector3:
+    def to_geodetic(self, north_m: float, east_m: float, altitude_m: float,
+                    near: tuple[float, float] | None = None) -> Vector3:
         """(latitude rad, longitude rad, height above the ellipsoid m) of the point at
         tangent-plane north and east and altitude above home; inverse of :meth:`from_geodetic`.
 
-        Starts from the tangent-plane point and corrects latitude and longitude with the
-        local radii of curvature until the horizontal residual is below a micrometre.
+        Starts from the tangent-plane point (or from ``near``, a (lat, lon) rad close by: a
+        moving point's last answer, which saves the first guess's cost) and corrects latitude
+        and longitude with the local radii of curvature until the horizontal residual is
+        below a micrometre.
         """
         height_m = self.home_alt_m + altitude_m
-        h = self._home_ecef
-        dx, dy, dz = _apply_transposed(self._to_home_ned, (north_m, east_m, -altitude_m))
-        lat_rad, lon_rad, _ = ecef_to_geodetic(h[0] + dx, h[1] + dy, h[2] + dz)
+        if near is None:
+            h = self._home_ecef
+            dx, dy, dz = _apply_transposed(self._to_home_ned, (north_m, east_m, -altitude_m))
+            lat_rad, lon_rad, _ = ecef_to_geodetic(h[0] + dx, h[1] + dy, h[2] + dz)
+        else:
+            lat_rad, lon_rad = near
         for _ in range(20):
             n, e, _ = self.from_geodetic(lat_rad, lon_rad, height_m)
             north_err_m, east_err_m = north_m - n, east_m - e

@@ -177,6 +177,7 @@ class TelemetryEncoder:
         self.origin = origin if origin is not None else EkfOrigin.at(*home)
         self.wind = EstimatedWind()
         self._local_of: VehicleState | None = None
+        self._near: tuple[float, float] | None = None
         self._local: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     def local_position(self, state: VehicleState) -> tuple[float, float, float, float, float]:
@@ -185,7 +186,10 @@ class TelemetryEncoder:
         if state is not self._local_of:
             self._local_of = state
             self._local = local_about_origin(self.frame, self.origin, state.north_m, state.east_m,
-                                             state.altitude_m, state.velocity_north_mps, state.velocity_east_mps)
+                                             state.altitude_m, state.velocity_north_mps, state.velocity_east_mps,
+                                             self._near)
+            lat_rad, lon_rad, _ = self.origin.geodetic_from_local(*self._local[:3])
+            self._near = (lat_rad, lon_rad)  # the next state's start: within a tick's flight of it
         return self._local
 
     def packets(

@@ -98,3 +98,16 @@ def test_meridians_converge_east_of_home():
     lat, lon, _ = frame.to_geodetic(0.0, 10_000.0, 0.0)
     # Local north 10 km east of home points 1.7 mrad west of home north (47.4 deg).
     assert frame.heading_from_local(lat, lon, 0.0) == pytest.approx(-0.0017, abs=0.0001)
+
+
+def test_to_geodetic_from_a_nearby_start_is_the_same_point():
+    """A moving point's last answer as the start (the bridge's per-tick use) converges to
+    the same latitude and longitude: both stop within a micrometre of the point."""
+    frame = LocalFrame(*HOME)
+    lat0, lon0, _ = frame.to_geodetic(3000.0, -5000.0, 300.0)
+    cold = frame.to_geodetic(3002.5, -4998.0, 300.0)
+    warm = frame.to_geodetic(3002.5, -4998.0, 300.0, near=(lat0, lon0))
+    assert warm[2] == cold[2]
+    assert abs(warm[0] - cold[0]) * 6.36e6 < 2e-6 and abs(warm[1] - cold[1]) * 6.39e6 * math.cos(lat0) < 2e-6
+    north_m, east_m, _ = frame.from_geodetic(*warm)
+    assert (north_m, east_m) == pytest.approx((3002.5, -4998.0), abs=1e-6)
