@@ -1,7 +1,8 @@
 """The vocabulary the guidance and the simulator share, below both: ArduPlane's MAVLink
 (:mod:`contract.wire`), geodesy (the local NED frame about a point, WGS-84 latitude and
-longitude), EKF origins (an autopilot's own local frame and its place in the mission's), the run's clock, the airframes' flight envelopes, the air (turbulence levels,
-gusts) and what a mission says of the radio and of injected faults.
+longitude), EKF origins (an autopilot's own local frame and its place in the mission's),
+the run's clock, the airframes' flight envelopes, the air (turbulence levels, gusts) and
+what a mission says of the radio and of injected faults.
 
 Pure data and functions on it: imports nothing of ``guidance``, ``aircraft`` or ``sitl``
 (the import contracts in pyproject.toml enforce it), so a real fleet's guidance installs it
