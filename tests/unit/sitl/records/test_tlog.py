@@ -74,6 +74,7 @@ SENT_TO_IT = ("SET_ATTITUDE_TARGET", "SET_MODE")
 def expected_types(system_id):
     counts = {
         "HEARTBEAT": 4, "SYS_STATUS": 4, "SYSTEM_TIME": 4, "HOME_POSITION": 1,
+        "GPS_GLOBAL_ORIGIN": 1,  # in the first burst, as ArduPilot sends it when home is set
         "GLOBAL_POSITION_INT": 16, "GPS_RAW_INT": 16, "POSITION_TARGET_GLOBAL_INT": 4, "WIND": 4,
         "LOCAL_POSITION_NED": 61, "ATTITUDE": 61, "VFR_HUD": 61, "NAV_CONTROLLER_OUTPUT": 61,
         "STATUSTEXT": 1,  # the mission end
