@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
+from contract import EkfOrigin, LocalFrame, OriginPlacement
 from contract.wire import GUIDED_TIMEOUT_S, encoder, mavlink
 from guidance.dialects import roll_quaternion
 from guidance.guide import GuidanceClient
@@ -108,9 +109,21 @@ COMMAND_TYPES = ["COMMAND_INT", "COMMAND_LONG", "SET_MODE"]
 GUIDED_COMMANDS = {mavutil.mavlink.MAV_CMD_GUIDED_CHANGE_SPEED, mavutil.mavlink.MAV_CMD_GUIDED_CHANGE_ALTITUDE}
 
 
+def placed(tlog: Path, frame: LocalFrame) -> tuple[float, float, float, float]:
+    """The last LOCAL_POSITION_NED of ``tlog``, placed in the mission's frame about the
+    aircraft's GPS_GLOBAL_ORIGIN as the guidance places it: (north, east, vn, ve)."""
+    messages = tlog_messages(tlog, ["GPS_GLOBAL_ORIGIN", "LOCAL_POSITION_NED"])
+    o = next(m for m in messages if m.get_type() == "GPS_GLOBAL_ORIGIN")
+    local = [m for m in messages if m.get_type() == "LOCAL_POSITION_NED"][-1]
+    north_m, east_m, _, vn, ve = OriginPlacement(EkfOrigin(o.latitude, o.longitude, o.altitude), frame).place(
+        local.x, local.y, local.z, local.vx, local.vy)
+    return north_m, east_m, vn, ve
+
+
 @pytest.mark.parametrize("name", ["paper_example", "circle_c172p"])
 def test_summary_agrees_with_the_tlogs(runs, name):
-    _mission, out, summary = runs[name]
+    mission, out, summary = runs[name]
+    frame = LocalFrame(*mission.home)
     attitude_targets = commands = guided = 0
     for v in summary["vehicles"]:
         kinds = ["VFR_HUD", "SET_ATTITUDE_TARGET", "LOCAL_POSITION_NED", *COMMAND_TYPES]
@@ -130,14 +143,15 @@ def test_summary_agrees_with_the_tlogs(runs, name):
         if v["parent"] is None:
             continue
         parent = next(p for p in summary["vehicles"] if p["name"] == v["parent"])
-        parent_local = list(tlog_messages(out / f"{parent['name']}.tlog", ["LOCAL_POSITION_NED", "ATTITUDE"]))
-        p_pos = [m for m in parent_local if m.get_type() == "LOCAL_POSITION_NED"][-1]
-        dn, de = local[-1].x - p_pos.x, local[-1].y - p_pos.y
+        # both placed in the mission's frame, as the guidance places them
+        own_n, own_e, _, _ = placed(out / f"{v['name']}.tlog", frame)
+        p_n, p_e, p_vn, p_ve = placed(out / f"{parent['name']}.tlog", frame)
+        dn, de = own_n - p_n, own_e - p_e
         # in the parent's frame, its heading the air-relative track: in calm air the
         # direction of its ground velocity (float32 on the wire: 1e-7 rad, 1e-5 m at 85 m)
-        track_rad = math.atan2(p_pos.vy, p_pos.vx)
+        track_rad = math.atan2(p_ve, p_vn)
         c, s = math.cos(track_rad), math.sin(track_rad)
-        scale = max(1.0, abs(p_pos.x), abs(p_pos.y))
+        scale = max(1.0, abs(p_n), abs(p_e))
         assert [c * dn + s * de, -s * dn + c * de] == pytest.approx(v["final_relative_position_m"], abs=1e-6 * scale)
     link = summary["mavlink"]
     # setpoints accepted == sent became: every attitude target in the tlogs was flown and sent
