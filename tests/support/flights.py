@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from pymavlink import mavutil
 
+from contract import EkfOrigin, LocalFrame, OriginPlacement
 from sitl.mission import load_mission
 from sitl.records import Truth, load_truth
 from sitl.runs import run_mission
@@ -67,17 +68,25 @@ class Flight:
         self.out = out
         self.truth: Truth = load_truth(out / "truth.npz")
         self.guidance = load_guidance(out / "guidance.npz")
-        self.log = {v.name: self._read_tlog(out / f"{v.name}.tlog") for v in self.mission.vehicles}
+        frame = LocalFrame(*self.mission.home)
+        self.log = {v.name: self._read_tlog(out / f"{v.name}.tlog", frame) for v in self.mission.vehicles}
 
     @staticmethod
-    def _read_tlog(path: Path) -> dict[str, dict[int, tuple]]:
+    def _read_tlog(path: Path, frame: LocalFrame) -> dict[str, dict[int, tuple]]:
+        """The tlog's series; LOCAL_POSITION_NED placed in the mission's frame about the
+        aircraft's GPS_GLOBAL_ORIGIN (which comes first), as the guidance places it."""
         log = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
         series: dict[str, dict[int, tuple]] = {"LOCAL_POSITION_NED": {}, "ATTITUDE": {}, "VFR_HUD": {}}
-        while (m := log.recv_match(type=list(series))) is not None:
+        placement: OriginPlacement | None = None
+        while (m := log.recv_match(type=[*series, "GPS_GLOBAL_ORIGIN"])) is not None:
             if m.get_type() == "VFR_HUD":
                 series["VFR_HUD"][len(series["VFR_HUD"])] = (m.airspeed,)
+            elif m.get_type() == "GPS_GLOBAL_ORIGIN":
+                placement = OriginPlacement(EkfOrigin(m.latitude, m.longitude, m.altitude), frame)
             elif m.get_type() == "LOCAL_POSITION_NED":
-                series["LOCAL_POSITION_NED"][m.time_boot_ms] = (m.x, m.y, m.vx, m.vy)
+                assert placement is not None, f"{path}: a LOCAL_POSITION_NED before any GPS_GLOBAL_ORIGIN"
+                north_m, east_m, _, vn, ve = placement.place(m.x, m.y, m.z, m.vx, m.vy)
+                series["LOCAL_POSITION_NED"][m.time_boot_ms] = (north_m, east_m, vn, ve)
             else:
                 series["ATTITUDE"][m.time_boot_ms] = (m.yaw,)
         return series
