@@ -1,7 +1,8 @@
 """The vocabulary the guidance and the simulator share, below both: ArduPlane's MAVLink
 (:mod:`contract.wire`), geodesy (the local NED frame about a point, WGS-84 latitude and
-longitude), the run's clock, the airframes' flight envelopes, the air (turbulence levels,
-gusts) and what a mission says of the radio and of injected faults.
+longitude), EKF origins (an autopilot's own local frame and its place in the mission's),
+the run's clock, the airframes' flight envelopes, the air (turbulence levels, gusts) and
+what a mission says of the radio and of injected faults.
 
 Pure data and functions on it: imports nothing of ``guidance``, ``aircraft`` or ``sitl``
 (the import contracts in pyproject.toml enforce it), so a real fleet's guidance installs it
@@ -10,6 +11,7 @@ without the simulator.
 
 from contract.atmosphere import Gust, Turbulence
 from contract.clock import LOCKSTEP_SPIN_S, Clock, tick_count
+from contract.ekf_origin import LATLON_TO_M, EkfOrigin, OriginPlacement, local_about_origin
 from contract.envelope import UNBOUNDED_UNICYCLE, Envelope, FlownCommand, envelope_for, known_aircraft, wingspan_m
 from contract.faults import (
     DEFAULT_FAULT_MODE,
@@ -54,12 +56,14 @@ __all__ = [
     "GRAVITY_MPS2",
     "KT_FPS",
     "KT_MPS",
+    "LATLON_TO_M",
     "LOCKSTEP_SPIN_S",
     "UNBOUNDED_UNICYCLE",
     "WGS84_ECCENTRICITY_SQ",
     "WGS84_SEMI_MAJOR_AXIS_M",
     "Clock",
     "Direction",
+    "EkfOrigin",
     "Envelope",
     "Fault",
     "FaultKind",
@@ -71,6 +75,7 @@ __all__ = [
     "LinkQuality",
     "LinkSettings",
     "LocalFrame",
+    "OriginPlacement",
     "Turbulence",
     "coordinated_bank_rad",
     "coordinated_turn_rate_rps",
@@ -82,6 +87,7 @@ __all__ = [
     "geodetic_to_ecef",
     "geodetic_to_ned",
     "known_aircraft",
+    "local_about_origin",
     "ned_to_geodetic",
     "parse_fault",
     "parse_link_text",
