@@ -131,6 +131,10 @@ class GuidanceClient:
         # vehicle (a unicycle) has no inner loop: what it flies is what is measured, exactly.
         self._flying: dict[str, tuple[float, float]] = {}
         self._ideal = {v.name for v in mission.vehicles if v.aircraft == UNICYCLE}
+        # Flown for turbulence (the gusts from the nose), the law's airspeed rate is the gusts',
+        # not the orbit's: a slew one refresh ahead along it put circle_turbulence_c172p's
+        # wingman 4.5 m RMS off instead of 2.6 m. Its airspeeds go out at once, as before slews.
+        self._gusts = wind_source is WindSource.GUSTS
         self._stop_reason: str | None = None  # why the guidance was asked to stop (a signal's name)
         self._pending_tick: tuple[int, int] | None = None  # the lockstep tick the end starts with
         self._ends: dict[str, AircraftEnd] = {}  # per aircraft being switched to the end mode
@@ -318,7 +322,7 @@ class GuidanceClient:
             assert session.limits is not None
             # an ideal vehicle flies each airspeed at once: nothing to feed forward
             aircraft.output = AircraftOutput(session.dialect, session.limits, self._rule,
-                                             slew=aircraft.name not in self._ideal)
+                                             slew=aircraft.name not in self._ideal and not self._gusts)
         if session.released is not None and aircraft.reported != session.released:
             aircraft.reported = session.released
             at_s, mode = session.released
