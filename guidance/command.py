@@ -175,9 +175,10 @@ def run(args: argparse.Namespace) -> int:
         with stopping_on_signals(client):
             result = client.run()
     except (HandshakeError, LinkError) as err:
-        print(f"formation guide: {err}", file=sys.stderr)
+        # the error last: a caller reporting the guidance's last line reports why it could not fly
         if client is not None and client.result.end:
             print(f"formation guide: at the end: {end_report(client.result)}", file=sys.stderr)
+        print(f"formation guide: {err}", file=sys.stderr)
         return COULD_NOT_FLY_EXIT_CODE
     except KeyboardInterrupt:
         print("formation guide: stopped at once by a second signal; aircraft may be left in GUIDED", file=sys.stderr)
