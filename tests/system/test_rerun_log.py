@@ -145,7 +145,7 @@ def test_commands_are_what_guidance_sent(circle_run):
     is in GUIDED (commanded_bank_rad NaN: no bank sent yet) it flies its own LOITER, so
     only the ticks after a bank was sent are the guidance's. The airspeed asked for is the
     GUIDED_CHANGE_SPEED in force (sent_airspeed_mps), which follows the law's airspeed
-    within the guidance's deadband (guidance/guide/commands.py), not every tick's value."""
+    as a slew while the law's airspeed moves (guidance/guide/commands.py), not every tick's value."""
     _, out, recording = circle_run
     with np.load(out / "guidance.npz") as g:
         names, commanded = list(g["names"]), g["commanded_airspeed_mps"]
@@ -158,8 +158,11 @@ def test_commands_are_what_guidance_sent(circle_run):
         sent = np.isfinite(bank[:len(turn) - 1, k])
         assert sent.sum() > 0.9 * len(sent), name  # all but the first ticks, before GUIDED
         np.testing.assert_allclose(airspeed[1:][sent], in_force[:len(airspeed) - 1, k][sent], rtol=1e-6)
-        # the deadband is 0.05 % of the airspeed (AirspeedRule.deadband_fraction)
-        np.testing.assert_allclose(airspeed[1:][sent], commanded[:len(airspeed) - 1, k][sent], rtol=1e-3)
+        # once the V has formed (the second half: the law's airspeed steady on the circle, no
+        # slew) the target in force is the law's within the deadband (AirspeedRule.deadband_fraction,
+        # 0.05 % of the airspeed)
+        formed = sent & (np.arange(len(sent)) >= len(sent) // 2)
+        np.testing.assert_allclose(airspeed[1:][formed], commanded[:len(airspeed) - 1, k][formed], rtol=1e-3)
         # the turn rate asked for is the bank's coordinated turn g tan(phi) / v at the airspeed in
         # force: the bank is atan(v omega / (kappa g)) (guidance.motion.bank), so its v omega is the law's
         # over the turn efficiency kappa, omega within the deadband and kappa of it
@@ -167,7 +170,10 @@ def test_commands_are_what_guidance_sent(circle_run):
         efficiency = kappa[:len(turn) - 1, k][sent]
         np.testing.assert_allclose(turn[1:][sent] * airspeed[1:][sent] * efficiency, law_w * law_v, rtol=1e-5,
                                    atol=1e-7)
-        np.testing.assert_allclose(turn[1:][sent] * efficiency, law_w, rtol=6e-4, atol=1e-7)
+        # where the airspeed in force is the law's to 1e-3 (above), so is omega kappa, as
+        # turn kappa = law_w law_v / v_in_force
+        steady = formed[sent]
+        np.testing.assert_allclose((turn[1:][sent] * efficiency)[steady], law_w[steady], rtol=1e-3, atol=1e-7)
 
 
 def test_formation_series_are_the_truths_geometry(circle_run):
@@ -249,7 +255,7 @@ def test_map_targets_are_the_adjoint_orbits_of_the_truth(circle_run):
 
 
 def test_map_world_and_blueprint_are_there(circle_run):
-    mission, _, recording = circle_run
+    mission, out, recording = circle_run
     for spec in mission.vehicles:
         for space in ("map", "world"):
             assert f"{space}/{spec.name}/pose" in recording.entities
@@ -258,7 +264,9 @@ def test_map_world_and_blueprint_are_there(circle_run):
         assert f"map/{member.name}/target" in recording.entities
     assert {"map/edges", "world/edges", "events/bridge", "mission"} <= recording.entities
     assert recording.blueprints == 1
-    assert recording.texts("events/bridge")[-1][2] == f"bridge: mission end at {mission.duration_s:.3f} s"
+    # the bridge ends once every aircraft is in the end mode, end_s after the duration
+    end_s = json.loads((out / "bridge.json").read_text())["end_s"]
+    assert recording.texts("events/bridge")[-1][2] == f"bridge: mission end at {mission.duration_s + end_s:.3f} s"
 
 
 # ---- the logger on its own: conventions, decimation, a virtual root ----------------

@@ -10,12 +10,13 @@ tests read what the guidance computed and sent (guidance.npz) instead.
 Ticks. Row k of guidance.npz is what guidance answered at tick k, from the telemetry of
 truth row k: ``measured_*`` is the (v, omega) the law was given (VFR_HUD airspeed and the
 track-rate estimate; a virtual root's profile), ``commanded_airspeed_mps`` the law's v,
-``sent_airspeed_mps`` the airspeed command in force after tick k (the last
-GUIDED_CHANGE_SPEED sent, float32; NaN before the first). A change of speed is sent with
-acceleration 0, which the bridge applies at once; it records truth row k before tick k's
-commands arrive, so the airspeed flown after tick k is truth row k + 1's ``flown_*``
-(row k still holds the previous command: on ticks that send a new value, rows k and
-sent_airspeed_mps[k] differ, row k + 1 matches it).
+``sent_airspeed_mps`` the airspeed target in force after tick k (where the autopilot's
+target stands on its slew toward the last GUIDED_CHANGE_SPEED sent; NaN before the first).
+While the law's airspeed moves, the guidance sends it as a slew (a goal one refresh ahead
+and the acceleration to reach it, docs/mavlink.md), so the target in force is not the law's
+value of the tick but follows it; a steady one is sent at once. The bridge records truth
+row k before tick k's commands arrive, so the airspeed flown after tick k is truth row
+k + 1's ``flown_*``.
 """
 
 import math
@@ -182,11 +183,11 @@ def test_commanded_airspeed_stays_within_airspeed_bounds(flights, name):
 
 @pytest.mark.parametrize("name", ALL)
 def test_airspeed_commands_are_sent_and_flown_unclamped(flights, name):
-    """Every airspeed the guidance sent is the law's own, rounded to float32 (the guidance
-    did not have to keep it inside AIRSPEED_MIN..AIRSPEED_MAX), and every vehicle flies the
-    airspeed command in force, to float32 rounding, at every tick after its first command:
-    the envelope never had to clamp it (truth.npz's ``clamped`` also counts bank clamps,
-    so the flown value itself is compared)."""
+    """The law's airspeed never left the autopilot's AIRSPEED_MIN..AIRSPEED_MAX (so the
+    guidance never had to clamp what it sent), and every vehicle flies the airspeed target
+    in force, to float32 rounding, at every tick after its first command: the envelope never
+    had to clamp it (truth.npz's ``clamped`` also counts bank clamps, so the flown value
+    itself is compared)."""
     f = flights(name)
     ticks = answered(f)
     time_s = f.guidance.time_s[ticks]
@@ -196,10 +197,9 @@ def test_airspeed_commands_are_sent_and_flown_unclamped(flights, name):
         sent, commanded = sent_all[ticks, column], f.guidance.commanded_airspeed_mps[ticks, column]
         in_force = np.isfinite(sent)
         assert in_force[-1], f"{spec.name} never got an airspeed command"
-        # a tick whose value in force differs from the tick before sent a new command
-        fresh = in_force & ~np.isclose(sent, np.concatenate(([np.nan], sent[:-1])), rtol=0, atol=0)
-        assert fresh.any(), spec.name
-        np.testing.assert_array_equal(sent[fresh], commanded[fresh].astype(np.float32), err_msg=spec.name)
+        low, high = spec.envelope.min_airspeed_mps, spec.envelope.max_airspeed_mps
+        outside = in_force & ((commanded < low) | (commanded > high))
+        assert not outside.any(), f"{spec.name}: the law left {low}-{high} m/s at {time_s[outside][:5]} s"
         flown = f.truth.flown_airspeed_mps[ticks + 1, f.truth.vehicle(spec.name)]
         clamped = in_force & (np.abs(flown - sent) > FLOAT32_REL * np.abs(sent))
         assert not clamped.any(), f"{spec.name} clamped at {time_s[clamped][:5]} s"
