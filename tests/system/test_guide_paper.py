@@ -2,9 +2,9 @@
 commands flown by ideal unicycles as omega = g tan(phi) / v, and airspeeds sent past a
 deadband or at the refresh. The steady state is still what Proposition 1 predicts."""
 
+import dataclasses
 import math
 
-import numpy as np
 import pytest
 from arduplane_fake import ROOT, VehicleArduPlane
 
@@ -15,7 +15,9 @@ PARAMS = {"ROLL_LIMIT_DEG": 45.0, "AIRSPEED_MIN": 0.0, "AIRSPEED_MAX": 100.0}
 
 
 def test_the_paper_example_flown_by_bank_commands_matches_prop_1(tmp_path):
-    mission = load_mission(ROOT / "missions" / "paper_example.toml")
+    # left in GUIDED at the end: the state read below is the law's steady state, not the
+    # loiter an end mode would turn it into
+    mission = dataclasses.replace(load_mission(ROOT / "missions" / "paper_example.toml"), on_end="guided")
     fake = VehicleArduPlane(mission, params=PARAMS)
     client = GuidanceClient(mission, f"udpout:127.0.0.1:{fake.port}", tmp_path)
     fake.start()
@@ -32,13 +34,16 @@ def test_the_paper_example_flown_by_bank_commands_matches_prop_1(tmp_path):
     assert state["v2"].airspeed_mps == pytest.approx(v2, rel=1e-5)
     for name in ("v0", "v1", "v2"):
         assert state[name].turn_rate_rps == pytest.approx(w0, rel=1e-5)
-    with np.load(tmp_path / "guidance.npz") as g:
-        names = list(g["names"])
-        for name in ("v1", "v2"):
-            n = names.index(name)
-            error = math.hypot(state[name].north_m - g["target_north_m"][-1, n],
-                               state[name].east_m - g["target_east_m"][-1, n])
-            assert error < 1e-6  # on its adjoint orbit (measured 6e-8 m; the mission's tolerance is 5e-3)
+    # each on its adjoint orbit (Prop 1): at its parent's pose composed with its offset,
+    # [forward, right] in the parent's frame, all read at one instant (measured 6e-8 m; the
+    # mission's tolerance is 5e-3)
+    for name, parent in (("v1", "v0"), ("v2", "v1")):
+        p, offset = state[parent], mission.tree.member(name).offset
+        forward_m, right_m = offset.forward_m, offset.right_m
+        c, s_ = math.cos(p.heading_rad), math.sin(p.heading_rad)
+        error = math.hypot(state[name].north_m - (p.north_m + c * forward_m - s_ * right_m),
+                           state[name].east_m - (p.east_m + s_ * forward_m + c * right_m))
+        assert error < 1e-6
     # GUIDED_CHANGE_SPEED went 1182 times (measured) where every tick would be 16 002: the deadband
     # holds it through the join, the refresh sends the exact steady value
     assert client.result.airspeed_commands_sent < 1800

@@ -30,7 +30,14 @@ TIMED = ("wall_time_s", "real_time_factor")
 
 
 def untimed(summary: dict) -> dict:
-    return {key: value for key, value in summary.items() if key not in TIMED}
+    """The summary less its wall-clock figures and the count of telemetry the guidance read:
+    after the mission's end, while every aircraft is switched to its end mode, the guidance
+    over UDP reads the bridge's last burst (one LOCAL_POSITION_NED, ATTITUDE, VFR_HUD and WIND
+    per aircraft) before the bridge's end, in process it stops a burst earlier; the flight and
+    every other count are the same."""
+    out = {key: value for key, value in summary.items() if key not in TIMED}
+    out["mavlink"] = {k: v for k, v in out["mavlink"].items() if k != "telemetry_received_by_guidance"}
+    return out
 
 
 def pair_mission(tmp_path: Path, duration_s: float = 20.0) -> Path:

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from arduplane_fake import GUIDED, RTL, FakeArduPlane, apm, fly, short_paper_mission
+from arduplane_fake import GUIDED, LOITER, RTL, FakeArduPlane, apm, fly, short_paper_mission
 from ground_station import fly_with_ground_station
 from mission_tables import BASE
 
@@ -181,7 +181,9 @@ def test_the_guidance_asks_for_guided_even_from_an_aircraft_already_in_it(tmp_pa
     fly(mission, fake, tmp_path)
     for sid in fake.aircraft:
         modes = [m for _, m in fake.sent("COMMAND_LONG", sid) if m.command == apm.MAV_CMD_DO_SET_MODE]
-        assert [(int(m.param1), int(m.param2)) for m in modes] == [(apm.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, GUIDED)]
+        # GUIDED at the start, then the mission's end mode (on_end's default, LOITER)
+        assert [(int(m.param1), int(m.param2)) for m in modes] == [(apm.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, GUIDED),
+                                                                  (apm.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, LOITER)]
         first_mode = min(k for k, m in fake.sent("COMMAND_LONG", sid) if m.command == apm.MAV_CMD_DO_SET_MODE)
         assert min(k for k, _ in fake.sent("SET_ATTITUDE_TARGET", sid)) > first_mode
 
@@ -193,7 +195,8 @@ def test_a_released_aircraft_back_in_guided_is_asked_for_it_and_commanded_again(
     fake.events[110] = lambda f: setattr(f.aircraft[2], "mode", GUIDED)  # seen at 6 s
     client = fly(mission, fake, tmp_path)
     modes = [k for k, m in fake.sent("COMMAND_LONG", 2) if m.command == apm.MAV_CMD_DO_SET_MODE]
-    assert len(modes) == 2 and modes[1] == 120  # asked again, explicitly, when seen back
+    # asked again, explicitly, when seen back; then switched to the end mode at the end (9 s)
+    assert len(modes) == 3 and modes[1] == 120 and modes[2] == round(mission.duration_s * fake.hz)
     to_v1 = sorted(k for k, _ in fake.sent("SET_ATTITUDE_TARGET", 2))
     assert not [k for k in to_v1 if 60 <= k < 120]  # nothing while it was someone else's
     assert [k for k in to_v1 if k > 120]  # commanded again once the mode was answered

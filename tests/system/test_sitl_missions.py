@@ -109,10 +109,20 @@ COMMAND_TYPES = ["COMMAND_INT", "COMMAND_LONG", "SET_MODE"]
 GUIDED_COMMANDS = {mavutil.mavlink.MAV_CMD_GUIDED_CHANGE_SPEED, mavutil.mavlink.MAV_CMD_GUIDED_CHANGE_ALTITUDE}
 
 
-def placed(tlog: Path, frame: LocalFrame) -> tuple[float, float, float, float]:
-    """The last LOCAL_POSITION_NED of ``tlog``, placed in the mission's frame about the
-    aircraft's GPS_GLOBAL_ORIGIN as the guidance places it: (north, east, vn, ve)."""
-    messages = tlog_messages(tlog, ["GPS_GLOBAL_ORIGIN", "LOCAL_POSITION_NED"])
+def mission_part(messages: list, end_ms: int) -> list:
+    """``messages`` up to the mission's end (time_boot_ms ``end_ms``): the tlogs go on through
+    the end, where the guidance switches every aircraft to its end mode after the duration
+    (docs/mavlink.md, "The end of a flight"), which the summary's final state is not of."""
+    for k, m in enumerate(messages):
+        if getattr(m, "time_boot_ms", 0) > end_ms:
+            return messages[:k]
+    return messages
+
+
+def placed(tlog: Path, frame: LocalFrame, end_ms: int) -> tuple[float, float, float, float]:
+    """The last LOCAL_POSITION_NED of ``tlog`` up to ``end_ms``, placed in the mission's frame
+    about the aircraft's GPS_GLOBAL_ORIGIN as the guidance places it: (north, east, vn, ve)."""
+    messages = mission_part(tlog_messages(tlog, ["GPS_GLOBAL_ORIGIN", "LOCAL_POSITION_NED"]), end_ms)
     o = next(m for m in messages if m.get_type() == "GPS_GLOBAL_ORIGIN")
     local = [m for m in messages if m.get_type() == "LOCAL_POSITION_NED"][-1]
     north_m, east_m, _, vn, ve = OriginPlacement(EkfOrigin(o.latitude, o.longitude, o.altitude), frame).place(
@@ -124,12 +134,14 @@ def placed(tlog: Path, frame: LocalFrame) -> tuple[float, float, float, float]:
 def test_summary_agrees_with_the_tlogs(runs, name):
     mission, out, summary = runs[name]
     frame = LocalFrame(*mission.home)
+    end_ms = round(summary["sim_time_s"] * 1000)
     attitude_targets = commands = guided = 0
     for v in summary["vehicles"]:
         kinds = ["VFR_HUD", "SET_ATTITUDE_TARGET", "LOCAL_POSITION_NED", *COMMAND_TYPES]
         messages = tlog_messages(out / f"{v['name']}.tlog", kinds)
-        hud = [m.airspeed for m in messages if m.get_type() == "VFR_HUD"]
-        local = [m for m in messages if m.get_type() == "LOCAL_POSITION_NED"]
+        flown = mission_part(messages, end_ms)
+        hud = [m.airspeed for m in flown if m.get_type() == "VFR_HUD"]
+        local = [m for m in flown if m.get_type() == "LOCAL_POSITION_NED"]
         targets = [m for m in messages if m.get_type() == "SET_ATTITUDE_TARGET"]
         received = [m for m in messages if m.get_type() in COMMAND_TYPES]
         attitude_targets += len(targets)
@@ -138,14 +150,14 @@ def test_summary_agrees_with_the_tlogs(runs, name):
         # VFR_HUD carries the truth airspeed as float32 at every guidance tick
         assert min(hud) == pytest.approx(v["min_airspeed_mps"], rel=1e-6)
         assert hud[-1] == pytest.approx(v["final_airspeed_mps"], rel=1e-6)
-        assert local[-1].time_boot_ms == round(summary["sim_time_s"] * 1000)
+        assert local[-1].time_boot_ms == end_ms
         assert all(m.target_system == v["system_id"] for m in targets + received)
         if v["parent"] is None:
             continue
         parent = next(p for p in summary["vehicles"] if p["name"] == v["parent"])
         # both placed in the mission's frame, as the guidance places them
-        own_n, own_e, _, _ = placed(out / f"{v['name']}.tlog", frame)
-        p_n, p_e, p_vn, p_ve = placed(out / f"{parent['name']}.tlog", frame)
+        own_n, own_e, _, _ = placed(out / f"{v['name']}.tlog", frame, end_ms)
+        p_n, p_e, p_vn, p_ve = placed(out / f"{parent['name']}.tlog", frame, end_ms)
         dn, de = own_n - p_n, own_e - p_e
         # in the parent's frame, its heading the air-relative track: in calm air the
         # direction of its ground velocity (float32 on the wire: 1e-7 rad, 1e-5 m at 85 m)

@@ -101,8 +101,11 @@ def test_thirty_minutes_of_loss_latency_attack_and_a_lost_parent(tmp_path):
     # not_in_control (the guidance holds every aircraft), a forged mode change would show below
     assert ignored["not_in_control"] == 0 and ignored["not_guided"] == 0
     modes = [e for e in bridge["events"] if e["kind"] == "mode"]
-    # each aircraft: its start into GUIDED, and nothing else (the faults switch no modes)
-    assert len(modes) == 3 and all(e["time_s"] < 5.0 and e["text"].endswith("GUIDED") for e in modes)
+    # each aircraft: its start into GUIDED, and nothing else while the mission flies (the
+    # faults switch no modes); at its end, into the end mode (on_end's default, LOITER)
+    during = [e for e in modes if e["time_s"] <= mission.duration_s]
+    assert len(during) == 3 and all(e["time_s"] < 5.0 and e["text"].endswith("GUIDED") for e in during)
+    assert sorted(e["text"] for e in modes if e["time_s"] > mission.duration_s) == ["mode GUIDED -> LOITER"] * 3
 
     # the formation held: every check, every follower back after each fault
     assert summary["ok"], summary["checks"]

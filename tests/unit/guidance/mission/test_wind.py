@@ -362,7 +362,8 @@ def test_a_calm_ground_leader_keeps_the_calm_message():
     assert "wind" not in why
 
 
-WEATHER_MISSIONS = ("circle_turbulence_c172p.toml", "ground_circle_wind_c172p.toml", "gust_wingman_c172p.toml")
+WEATHER_MISSIONS = ("circle_turbulence_c172p.toml", "ground_circle_wind_c172p.toml", "gust_wingman_c172p.toml",
+                    "ground_circle_wind_skywalker.toml")
 
 
 CALM_MISSIONS = sorted(p for p in (ROOT / "missions").glob("*.toml") if p.name not in WEATHER_MISSIONS)
@@ -379,11 +380,12 @@ def test_the_shipped_weather_missions_say_their_air():
     turbulence = load_mission(ROOT / "missions" / "circle_turbulence_c172p.toml").wind
     assert turbulence.turbulence is Turbulence.MODERATE and turbulence.speed_mps == 0.0
     assert not turbulence.independent_turbulence  # one turbulent air mass
-    windy = load_mission(ROOT / "missions" / "ground_circle_wind_c172p.toml")
-    assert windy.wind.ne_mps == (0.0, 8.0) and windy.ground_root
-    # docs/paper.md §8: behind a ground leader the band widens by the wind's 8 m/s
-    calm = airspeed_bounds(windy.tree, windy.formation.profile, windy.formation.gains)
-    assert windy.airspeed_bounds()["slot"].command_min_mps == pytest.approx(calm["slot"].command_min_mps - 8.0)
+    for name, wind_mps in (("ground_circle_wind_c172p", 8.0), ("ground_circle_wind_skywalker", 4.0)):
+        windy = load_mission(ROOT / "missions" / f"{name}.toml")
+        assert windy.wind.ne_mps == (0.0, wind_mps) and windy.ground_root
+        # docs/paper.md §8: behind a ground leader the band widens by the wind's speed
+        calm = airspeed_bounds(windy.tree, windy.formation.profile, windy.formation.gains)
+        assert windy.airspeed_bounds()["slot"].command_min_mps == pytest.approx(calm["slot"].command_min_mps - wind_mps)
     gusty = load_mission(ROOT / "missions" / "gust_wingman_c172p.toml").wind
     assert [g.vehicles for g in gusty.gusts] == [("left",)]
 
