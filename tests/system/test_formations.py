@@ -72,8 +72,8 @@ MEASURED = {
                                  "direct_distance_m": 0.01282, "direct_spread_m": 0.00731},
     "large_tree_skywalker": {"formation_error_m": 0.002621, "pair_spread_m": 0.1887, "airspeed_mps": 0.0005711,
                              "turn_rate_rel": 6.55e-05},
-    "paper_example_skywalker": {"formation_error_m": 0.001995, "pair_spread_m": 0.01752, "airspeed_mps": 0.0003561,
-                                "turn_rate_rel": 4.095e-05},
+    "paper_example_skywalker": {"formation_error_m": 0.002139, "pair_spread_m": 0.01521, "airspeed_mps": 0.0003542,
+                                "turn_rate_rel": 3.533e-05},
 }
 #: Allowed over the measured value.
 MARGIN = 1.5
